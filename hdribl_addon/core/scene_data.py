@@ -1,0 +1,145 @@
+"""Plain data the pipeline renders: what ``scene.py`` extracts from Blender's depsgraph.
+
+The GPU pipeline sees only these dataclasses (and numpy arrays), never ``bpy``; tests can build
+them by hand.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .post_settings import PostSettings
+
+
+@dataclass(frozen=True)
+class MaterialData:
+    """One material slot as the engine shades it (``material.hdribl``)."""
+
+    brdf: str = "MIRROR"  # MIRROR | GLASS | DIFFUSE | PORCELAIN
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    ior: float = 1.5
+
+
+@dataclass
+class MeshData:
+    """Triangle soup of one evaluated mesh, one vertex per triangle corner (so flat, smooth
+    and custom split normals are all exact). ``ranges`` lists (slot, first vertex, count),
+    one per material slot used. ``key`` names the geometry (instances share it) and
+    ``version`` changes whenever the geometry does."""
+
+    key: str
+    version: int
+    positions: np.ndarray  # (n, 3) float32, object space
+    normals: np.ndarray  # (n, 3) float32, object space
+    ranges: tuple[tuple[int, int, int], ...]
+
+
+@dataclass
+class InstanceData:
+    """One visible instance of a mesh: world matrix and the materials of its slots."""
+
+    mesh_key: str
+    matrix: np.ndarray  # (4, 4) float64, object -> world
+    materials: tuple[MaterialData, ...]
+
+
+@dataclass
+class CameraData:
+    """Camera for one frame. Matrices are numpy (4, 4) float64, OpenGL clip conventions."""
+
+    view: np.ndarray  # world -> camera
+    projection: np.ndarray  # camera -> clip
+    width: int
+    height: int
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.linalg.inv(self.view)[:3, 3]
+
+    def ray_directions(self) -> np.ndarray:
+        """World-space unit ray directions through every pixel centre, (h, w, 3), rows bottom-up
+        (the GPU's read-back order). fp64 reference of the background pass."""
+        h, w = self.height, self.width
+        x = (np.arange(w) + 0.5) / w * 2.0 - 1.0
+        y = (np.arange(h) + 0.5) / h * 2.0 - 1.0
+        xx, yy = np.meshgrid(x, y)
+        inv = np.linalg.inv(self.projection @ self.view)
+        near = np.stack([xx, yy, -np.ones_like(xx), np.ones_like(xx)], -1) @ inv.T
+        far = np.stack([xx, yy, np.ones_like(xx), np.ones_like(xx)], -1) @ inv.T
+        d = far[..., :3] / far[..., 3:] - near[..., :3] / near[..., 3:]
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+@dataclass(frozen=True)
+class ProbeRequest:
+    """Which probe to light the frame with, and how to store it. Hashable: a cache key."""
+
+    path: str
+    storage: str = "FP32"  # RGBE8 | RGBE16 | FP16 | FP32
+    cube_size: int = 512
+    rotation: float = 0.0  # radians about world Z
+    layout: str = "AUTO"
+
+
+@dataclass
+class FrameData:
+    """Everything one frame needs."""
+
+    camera: CameraData
+    probe: ProbeRequest
+    post: PostSettings
+    meshes: dict[str, MeshData] = field(default_factory=dict)
+    instances: list[InstanceData] = field(default_factory=list)
+    time: float = 0.0  # seconds (scene time in renders, wall clock in the viewport)
+    dt: float = 0.0  # seconds since the previous frame of the same view (0 = first frame)
+
+
+def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """OpenGL perspective projection (camera looks down -Z), fov_y in radians."""
+    f = 1.0 / np.tan(fov_y / 2.0)
+    return np.array(
+        [
+            [f / aspect, 0, 0, 0],
+            [0, f, 0, 0],
+            [0, 0, (far + near) / (near - far), 2 * far * near / (near - far)],
+            [0, 0, -1, 0],
+        ],
+        dtype=np.float64,
+    )
+
+
+def look_at_view(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """World -> camera matrix of a camera at ``eye`` looking at ``target`` (Blender Z-up)."""
+    eye = np.asarray(eye, np.float64)
+    f = np.asarray(target, np.float64) - eye
+    f /= np.linalg.norm(f)
+    s = np.cross(f, up)
+    s /= np.linalg.norm(s)
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def uv_sphere(segments: int = 64, rings: int = 32, radius: float = 1.0) -> MeshData:
+    """A smooth UV sphere as MeshData (analytic normals), for tests and previews."""
+    th = np.linspace(0, np.pi, rings + 1)
+    ph = np.linspace(0, 2 * np.pi, segments + 1)
+    t, p = np.meshgrid(th, ph, indexing="ij")
+    v = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    i, j = np.meshgrid(np.arange(rings), np.arange(segments), indexing="ij")
+    a = v[i, j]
+    b = v[i + 1, j]
+    c = v[i + 1, j + 1]
+    d = v[i, j + 1]
+    tris = np.concatenate([np.stack([a, b, c], 2), np.stack([a, c, d], 2)], 0).reshape(-1, 3)
+    n = tris / np.linalg.norm(tris, axis=-1, keepdims=True)
+    return MeshData(
+        key=f"uv_sphere_{segments}_{rings}_{radius}",
+        version=0,
+        positions=(n * radius).astype(np.float32),
+        normals=n.astype(np.float32),
+        ranges=((0, 0, len(n)),),
+    )

@@ -1,0 +1,181 @@
+"""The frame pipeline: FrameData in, scene-linear HDR and display-referred images out.
+
+Never imports bpy. One :class:`Pipeline` per engine instance (final render or viewport) keeps
+its GPU resources between frames: probe cubes (:class:`ProbeCache`), mesh batches (rebuilt only
+when a mesh's version changes), render targets (rebuilt only when the size changes).
+
+Frame graph of one frame:
+    scene pass   background from the cube, then meshes with depth      -> HDR (RGBA32F)
+    post chain   exposure / bloom / vignette / tone mapping (gpu/post)  -> display (RGBA32F)
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.scene_data import FrameData, MaterialData, MeshData
+from . import probe_gpu
+from . import shader_lib as sl
+from .post import PostChain
+
+BACKGROUND = sl.ShaderSpec(
+    name="hdribl_background",
+    sources=probe_gpu.PROBE_SOURCES + ("background_frag.glsl",),
+    samplers=probe_gpu.PROBE_SAMPLERS,
+    push=(("MAT4", "inv_viewproj"),),
+)
+
+OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n"
+
+
+def mesh_spec(material: MaterialData) -> sl.ShaderSpec:
+    """Shader variant for one BRDF: only the code a material needs is compiled."""
+    return sl.ShaderSpec(
+        name="hdribl_mesh",
+        sources=probe_gpu.PROBE_SOURCES + ("brdf.glsl", "mesh_frag.glsl"),
+        vertex=("mesh_vert.glsl",),
+        vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor")),
+        varyings=(("VEC3", "world_pos"), ("VEC3", "world_nor")),
+        samplers=probe_gpu.PROBE_SAMPLERS,
+        push=(("MAT4", "viewproj"), ("VEC4", "cam_pos"), ("VEC4", "color"), ("VEC4", "params")),
+        defines=((f"BRDF_{material.brdf}", 1),),
+        typedef=OBJECT_BLOCK,
+        uniform_bufs=((0, "ObjectBlock", "obj"),),
+    )
+
+
+def _gl_matrix(m: np.ndarray) -> list[float]:
+    """Row-major numpy (4, 4) -> column-major flat list, as GLSL reads a mat4."""
+    return [float(x) for x in np.asarray(m, dtype=np.float64).T.ravel()]
+
+
+@dataclass
+class FrameResult:
+    """What one frame produced; arrays are (h, w, 4) float32, rows bottom-up."""
+
+    hdr: np.ndarray | None
+    display: np.ndarray | None
+    stats: dict = field(default_factory=dict)
+
+
+class _MeshBatches:
+    """GPU batches of one mesh, one per material range."""
+
+    def __init__(self, mesh: MeshData):
+        import gpu
+
+        fmt = gpu.types.GPUVertFormat()
+        fmt.attr_add(id="pos", comp_type="F32", len=3, fetch_mode="FLOAT")
+        fmt.attr_add(id="nor", comp_type="F32", len=3, fetch_mode="FLOAT")
+        self.version = mesh.version
+        self.ranges = []
+        for slot, first, count in mesh.ranges:
+            if count <= 0:
+                continue
+            vbo = gpu.types.GPUVertBuf(fmt, count)
+            vbo.attr_fill("pos", np.ascontiguousarray(mesh.positions[first:first + count], np.float32))
+            vbo.attr_fill("nor", np.ascontiguousarray(mesh.normals[first:first + count], np.float32))
+            self.ranges.append((slot, gpu.types.GPUBatch(type="TRIS", buf=vbo)))
+
+
+class Pipeline:
+    def __init__(self):
+        self.probes = probe_gpu.ProbeCache()
+        self.post = PostChain()
+        self._meshes: dict[str, _MeshBatches] = {}
+        self._size = None
+        self._hdr = self._depth = self._fb = None
+        self.mesh_uploads = 0
+
+    # --- resources ------------------------------------------------------------------------
+    def _targets(self, w: int, h: int):
+        import gpu
+
+        if self._size != (w, h):
+            self._hdr = gpu.types.GPUTexture((w, h), format="RGBA32F")
+            self._depth = gpu.types.GPUTexture((w, h), format="DEPTH_COMPONENT32F")
+            self._fb = gpu.types.GPUFrameBuffer(depth_slot=self._depth, color_slots=(self._hdr,))
+            self._size = (w, h)
+        return self._hdr, self._fb
+
+    def _sync_meshes(self, frame: FrameData) -> None:
+        for key, mesh in frame.meshes.items():
+            hit = self._meshes.get(key)
+            if hit is None or hit.version != mesh.version:
+                self._meshes[key] = _MeshBatches(mesh)
+                self.mesh_uploads += 1
+        for key in list(self._meshes):
+            if key not in frame.meshes:
+                del self._meshes[key]
+
+    # --- passes ---------------------------------------------------------------------------
+    def _scene_pass(self, frame: FrameData, probe, fb, w: int, h: int) -> None:
+        import gpu
+
+        cam = frame.camera
+        viewproj = cam.projection @ cam.view
+        bg = sl.shader(BACKGROUND)
+
+        def bind_bg(s):
+            probe.bind(s)
+            s.uniform_float("inv_viewproj", _gl_matrix(np.linalg.inv(viewproj)))
+
+        with fb.bind():
+            fb.clear(color=(0.0, 0.0, 0.0, 1.0), depth=1.0)
+        sl.draw_fullscreen(bg, fb, w, h, bind_bg)
+        if not frame.instances:
+            return
+        cam_pos = list(cam.position) + [1.0]
+        vp = _gl_matrix(viewproj)
+        with fb.bind():
+            gpu.state.viewport_set(0, 0, w, h)
+            gpu.state.depth_test_set("LESS_EQUAL")
+            gpu.state.depth_mask_set(True)
+            gpu.state.face_culling_set("NONE")
+            for inst in frame.instances:
+                batches = self._meshes.get(inst.mesh_key)
+                if batches is None:
+                    continue
+                model = np.asarray(inst.matrix, dtype=np.float64)
+                normal = np.eye(4)
+                normal[:3, :3] = np.linalg.inv(model[:3, :3]).T
+                block = np.array(_gl_matrix(model) + _gl_matrix(normal), dtype=np.float32)
+                ubo = gpu.types.GPUUniformBuf(block)
+                for slot, batch in batches.ranges:
+                    mat = inst.materials[slot] if slot < len(inst.materials) else MaterialData()
+                    sh = sl.shader(mesh_spec(mat))
+                    sh.bind()
+                    probe.bind(sh)
+                    sh.uniform_block("obj", ubo)
+                    sl.set_float(sh, "viewproj", vp)
+                    sl.set_float(sh, "cam_pos", cam_pos)
+                    sl.set_float(sh, "color", list(mat.color) + [1.0])
+                    sl.set_float(sh, "params", [float(mat.ior), 0.0, 0.0, 0.0])
+                    batch.draw(sh)
+            gpu.state.depth_test_set("NONE")
+            gpu.state.depth_mask_set(False)
+
+    # --- frame ----------------------------------------------------------------------------
+    def render(self, frame: FrameData, read_hdr: bool = True, read_display: bool = True) -> FrameResult:
+        """Render one frame; reads back only the images asked for."""
+        times = {}
+        t = time.perf_counter()
+        w, h = int(frame.camera.width), int(frame.camera.height)
+        probe = self.probes.get(frame.probe)
+        times["probe"] = (time.perf_counter() - t) * 1e3
+        t = time.perf_counter()
+        self._sync_meshes(frame)
+        hdr, fb = self._targets(w, h)
+        self._scene_pass(frame, probe, fb, w, h)
+        times["scene"] = (time.perf_counter() - t) * 1e3
+        t = time.perf_counter()
+        display, post_stats = self.post.run(hdr, frame.post, frame.dt)
+        times["post"] = (time.perf_counter() - t) * 1e3
+        t = time.perf_counter()
+        hdr_np = sl.read_texture(hdr) if read_hdr else None
+        disp_np = sl.read_texture(display) if read_display else None
+        times["readback"] = (time.perf_counter() - t) * 1e3
+        stats = {"pass_ms": times, "exposure": post_stats.exposure, "probe": probe.info}
+        return FrameResult(hdr=hdr_np, display=disp_np, stats=stats)

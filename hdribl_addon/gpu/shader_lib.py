@@ -1,0 +1,183 @@
+"""Shaders from ``hdribl_addon/shaders/*.glsl`` through Blender's create-info API.
+
+A pass describes its shader with a frozen :class:`ShaderSpec` (sources, samplers, images,
+push constants, defines). :func:`shader` compiles each distinct spec once per process and
+caches it; GPU objects stay valid across ``render()`` calls (PLATFORM.md). ``gpu`` is imported
+lazily, never at import or register time.
+
+Sources hold functions and ``void main()`` only: no ``#version``, ``uniform``, ``in``/``out``.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+SHADER_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "shaders")
+
+_source_cache: dict[str, str] = {}
+_shader_cache: dict = {}
+_batch_cache: dict = {}
+
+
+def glsl(name: str) -> str:
+    """Text of ``shaders/<name>`` (cached)."""
+    if name not in _source_cache:
+        with open(os.path.join(SHADER_DIR, name), encoding="utf-8") as f:
+            _source_cache[name] = f.read()
+    return _source_cache[name]
+
+
+@dataclass(frozen=True)
+class ShaderSpec:
+    """Everything that identifies one compiled shader.
+
+    ``sources`` are concatenated in order into the fragment (or compute) stage. ``vertex`` is
+    the vertex stage's sources; the default draws a full-screen triangle and passes ``uv``.
+    ``samplers``: (slot, type, name), e.g. (0, 'FLOAT_CUBE', 'env'); ``images``: (slot, format,
+    type, name, qualifiers); ``push``: (type, name); ``defines``: (name, value).
+    ``vertex_in``: (slot, type, name) attributes; ``varyings``: (type, name) vertex outputs.
+    ``typedef``: struct declarations; ``uniform_bufs``: (slot, struct name, name).
+    """
+
+    name: str
+    sources: tuple[str, ...]
+    samplers: tuple = ()
+    images: tuple = ()
+    push: tuple = ()
+    defines: tuple = ()
+    outputs: tuple = ((0, "VEC4", "out_color"),)
+    vertex: tuple[str, ...] = ("fullscreen_vert.glsl",)
+    vertex_in: tuple = ((0, "VEC2", "pos"),)
+    varyings: tuple = (("VEC2", "uv"),)
+    typedef: str = ""
+    uniform_bufs: tuple = ()
+    compute: bool = False
+    local_group_size: tuple = (16, 16, 1)
+
+
+def _build(spec: ShaderSpec):
+    import gpu
+
+    info = gpu.types.GPUShaderCreateInfo()
+    if spec.typedef:
+        info.typedef_source(spec.typedef)
+    for slot, typ, name in spec.uniform_bufs:
+        info.uniform_buf(slot, typ, name)
+    for k, v in spec.defines:
+        info.define(k, str(v))
+    for slot, typ, name in spec.samplers:
+        info.sampler(slot, typ, name)
+    for slot, fmt, typ, name, quals in spec.images:
+        info.image(slot, fmt, typ, name, qualifiers=set(quals))
+    for typ, name in spec.push:
+        info.push_constant(typ, name)
+    src = "\n".join(glsl(s) for s in spec.sources)
+    if spec.compute:
+        info.local_group_size(*spec.local_group_size)
+        info.compute_source(src)
+    else:
+        iface = None
+        if spec.varyings:
+            iface = gpu.types.GPUStageInterfaceInfo(f"{spec.name}_iface")
+            for typ, name in spec.varyings:
+                iface.smooth(typ, name)
+            info.vertex_out(iface)
+        for slot, typ, name in spec.vertex_in:
+            info.vertex_in(slot, typ, name)
+        for slot, typ, name in spec.outputs:
+            info.fragment_out(slot, typ, name)
+        info.vertex_source("\n".join(glsl(s) for s in spec.vertex))
+        info.fragment_source(src)
+    sh = gpu.shader.create_from_info(info)
+    # keep the interface alive as long as the shader (Blender holds raw pointers to it)
+    return sh, info
+
+
+def shader(spec: ShaderSpec):
+    """Compiled shader of ``spec`` (compiled once per process)."""
+    hit = _shader_cache.get(spec)
+    if hit is None:
+        hit = _shader_cache[spec] = _build(spec)
+    return hit[0]
+
+
+def fullscreen_batch(sh):
+    """A batch of one triangle covering the viewport, for a shader with ``pos`` (VEC2)."""
+    key = id(sh)
+    b = _batch_cache.get(key)
+    if b is None:
+        import gpu
+        from gpu_extras.batch import batch_for_shader
+
+        b = batch_for_shader(sh, "TRIS", {"pos": ((-1.0, -1.0), (3.0, -1.0), (-1.0, 3.0))})
+        _batch_cache[key] = (b, gpu)
+        return b
+    return b[0]
+
+
+def draw_fullscreen(sh, framebuffer, width: int, height: int, bind=None) -> None:
+    """Bind ``framebuffer``, set the viewport and draw one full-screen triangle with ``sh``.
+
+    ``bind(sh)`` sets the shader's samplers and push constants after ``sh.bind()``.
+    """
+    import gpu
+
+    with framebuffer.bind():
+        gpu.state.viewport_set(0, 0, int(width), int(height))
+        gpu.state.depth_test_set("NONE")
+        gpu.state.blend_set("NONE")
+        sh.bind()
+        if bind is not None:
+            bind(sh)
+        fullscreen_batch(sh).draw(sh)
+
+
+def dispatch(sh, groups_x: int, groups_y: int = 1, groups_z: int = 1, bind=None) -> None:
+    """Run a compute shader; ``bind(sh)`` sets samplers, images and push constants."""
+    import gpu
+
+    sh.bind()
+    if bind is not None:
+        bind(sh)
+    gpu.compute.dispatch(sh, int(groups_x), int(groups_y), int(groups_z))
+
+
+def read_texture(tex, channels: int = 4):
+    """Read mip 0 of a float texture into a numpy (h, w, channels) float32 array, rows bottom-up.
+
+    Flattens the Buffer before viewing it (a multi-dimensional Buffer has Fortran strides).
+    """
+    import numpy as np
+
+    buf = tex.read()
+    w, h = tex.width, tex.height
+    buf.dimensions = w * h * channels
+    return np.array(np.asarray(buf), dtype=np.float32).reshape(h, w, channels)
+
+
+def float_buffer(arr):
+    """Wrap a contiguous float32 numpy array as a ``gpu.types.Buffer`` without copying.
+
+    The caller must keep ``arr`` alive while the buffer is used.
+    """
+    import gpu
+    import numpy as np
+
+    a = np.ascontiguousarray(arr, dtype=np.float32)
+    return gpu.types.Buffer("FLOAT", a.size, a.ravel()), a
+
+
+def set_float(sh, name: str, value) -> None:
+    """``sh.uniform_float`` that tolerates a uniform the compiler removed (unused in a variant)."""
+    try:
+        sh.uniform_float(name, value)
+    except ValueError:  # "uniform <name> not found": optimised out of this variant
+        pass
+
+
+def set_int(sh, name: str, value) -> None:
+    """``sh.uniform_int`` that tolerates a uniform the compiler removed."""
+    try:
+        sh.uniform_int(name, value)
+    except ValueError:
+        pass

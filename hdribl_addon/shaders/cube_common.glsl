@@ -1,0 +1,57 @@
+/* Cube and latitude-longitude conventions, mirrored from core/cubemap.py (read its docstring).
+ * Faces +X, -X, +Y, -Y, +Z, -Z; st in [0, 1]; world is Blender's Z-up. */
+#define M_PI 3.14159265358979323846
+
+vec3 cube_face_dir(int face, vec2 st)
+{
+  vec2 c = st * 2.0 - 1.0;
+  if (face == 0) return vec3(1.0, -c.y, -c.x);
+  if (face == 1) return vec3(-1.0, -c.y, c.x);
+  if (face == 2) return vec3(c.x, 1.0, c.y);
+  if (face == 3) return vec3(c.x, -1.0, -c.y);
+  if (face == 4) return vec3(c.x, -c.y, 1.0);
+  return vec3(-c.x, -c.y, -1.0);
+}
+
+/* OpenGL face selection (core/cubemap.py dir_to_face_st); returns st in [0, 1]. */
+vec2 cube_face_st(vec3 d, out int face)
+{
+  vec3 a = abs(d);
+  float sc, tc, ma;
+  if (a.x >= a.y && a.x >= a.z) {
+    face = d.x >= 0.0 ? 0 : 1;
+    sc = d.x >= 0.0 ? -d.z : d.z;
+    tc = -d.y;
+    ma = a.x;
+  }
+  else if (a.y >= a.z) {
+    face = d.y >= 0.0 ? 2 : 3;
+    sc = d.x;
+    tc = d.y >= 0.0 ? d.z : -d.z;
+    ma = a.y;
+  }
+  else {
+    face = d.z >= 0.0 ? 4 : 5;
+    sc = d.z >= 0.0 ? d.x : -d.x;
+    tc = -d.y;
+    ma = a.z;
+  }
+  ma = max(ma, 1e-30);
+  return 0.5 * (vec2(sc, tc) / ma + 1.0);
+}
+
+/* Blender's Environment Texture 'Equirectangular' mapping; v = 0 is the image's top row. */
+vec2 dir_to_equirect(vec3 d)
+{
+  d = normalize(d);
+  /* atan2(length(xy), z) == acos(z) for unit d, and is accurate near the poles, where
+   * acos loses precision (and llvmpipe's acos is an approximation). */
+  return vec2(0.5 - atan(d.y, d.x) / (2.0 * M_PI), atan(length(d.xy), d.z) / M_PI);
+}
+
+/* Rotation about world Z by angle a (radians, right-handed). */
+vec3 rotate_z(vec3 d, float a)
+{
+  float c = cos(a), s = sin(a);
+  return vec3(c * d.x - s * d.y, s * d.x + c * d.y, d.z);
+}

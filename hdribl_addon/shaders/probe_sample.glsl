@@ -1,0 +1,44 @@
+/* The probe cube: a 6-face atlas (env, n x 6n) read with texelFetch and filtered by hand.
+ *
+ * probe_radiance(d): radiance arriving from world direction d. Bilinear filtering in fp32 on
+ * *decoded* texels, seamless across faces: each of the four texels around the sample point is
+ * found by its own direction, so a texel centre past a face edge is re-projected onto the
+ * neighbouring face (core/cubemap.py sample_cube is the fp64 reference). Hand filtering is
+ * required for RGBE (filtering encoded texels is wrong) and also used for float storage:
+ * llvmpipe's hardware filter quantises its weights to 8 bits (GPU vs fp64 median error
+ * 3.3e-3 on a detailed probe, against ~1e-6 by hand).
+ *
+ * probe_encode / probe_decode: the storage format (PROBE_FLOAT; RGBE variants in rgbe.glsl). */
+#ifndef PROBE_RGBE
+vec4 probe_encode(vec3 c) { return vec4(c, 1.0); }
+vec3 probe_decode(vec4 t) { return t.rgb; }
+#endif
+
+vec3 probe_fetch_face(int face, ivec2 p, int n)
+{
+  if (p.x < 0 || p.y < 0 || p.x >= n || p.y >= n) {
+    /* outside the face: the texel centre's direction lands on the neighbouring face */
+    vec3 d = cube_face_dir(face, (vec2(p) + 0.5) / float(n));
+    int f2;
+    vec2 st = cube_face_st(d, f2);
+    p = clamp(ivec2(floor(st * float(n))), ivec2(0), ivec2(n - 1));
+    face = f2;
+  }
+  return probe_decode(texelFetch(env, ivec2(p.x, p.y + face * n), 0));
+}
+
+vec3 probe_radiance(vec3 d)
+{
+  int n = textureSize(env, 0).x;
+  int face;
+  vec2 st = cube_face_st(d, face);
+  vec2 xy = st * float(n) - 0.5;
+  vec2 f = floor(xy);
+  vec2 w = xy - f;
+  ivec2 p = ivec2(f);
+  vec3 a = probe_fetch_face(face, p, n);
+  vec3 b = probe_fetch_face(face, p + ivec2(1, 0), n);
+  vec3 c = probe_fetch_face(face, p + ivec2(0, 1), n);
+  vec3 e = probe_fetch_face(face, p + ivec2(1, 1), n);
+  return mix(mix(a, b, w.x), mix(c, e, w.x), w.y);
+}

@@ -1,0 +1,89 @@
+"""The foundation slice on the GPU against fp64 references in core/: background and mirror."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hdribl_addon.core import cubemap, probe_io
+from hdribl_addon.core.post_settings import PostSettings
+from hdribl_addon.core.scene_data import (
+    CameraData, FrameData, InstanceData, MaterialData, ProbeRequest, look_at_view,
+    perspective_matrix, uv_sphere,
+)
+
+W, H = 160, 120
+
+
+def _camera(eye=(0.0, -4.0, 0.0), target=(0.0, 0.0, 0.0), fov=np.radians(50)):
+    return CameraData(view=look_at_view(eye, target), projection=perspective_matrix(fov, W / H, 0.1, 100.0),
+                      width=W, height=H)
+
+
+def _render(path, camera, instances=(), meshes=None, cube_size=512):
+    from hdribl_addon.gpu.pipeline import Pipeline
+
+    frame = FrameData(camera=camera, probe=ProbeRequest(path=path, cube_size=cube_size),
+                      post=PostSettings(exposure_mode="MANUAL", exposure=0.0, tonemap="NONE",
+                                        use_bloom=False, use_vignette=False),
+                      meshes=meshes or {}, instances=list(instances))
+    return Pipeline().render(frame)
+
+
+def _rel(a, b):
+    return np.abs(a - b).sum(-1) / np.maximum(np.abs(b).sum(-1), 1e-6)
+
+
+@pytest.mark.parametrize("name", ["city", "forest", "night"])
+def test_background_matches_equirect_reference(gpu_run, bundled_hdris, name):
+    """HDR background vs the fp64 latlong lookup along each camera ray (1024 cube: the
+    double resampling latlong -> cube -> pixel then costs < 0.1 % median; measured 0.09 %
+    on forest, the most detailed probe, against 1.3 % at 512)."""
+    path = [p for p in bundled_hdris if name in p][0]
+    cam = _camera(target=(0.3, 0.0, 0.4))
+    res = gpu_run(_render, path, cam, cube_size=1024)
+    img = probe_io.load_probe(path).pixels
+    ref = cubemap.sample_equirect(img, cam.ray_directions())
+    err = _rel(res.hdr[..., :3].astype(np.float64), ref)
+    assert np.isfinite(res.hdr).all()
+    assert np.median(err) < 0.005, np.median(err)
+    # Combined equals HDR exactly with tonemap NONE, 0 stops, no bloom/vignette
+    assert np.array_equal(res.display[..., :3], res.hdr[..., :3])
+
+
+def test_mirror_sphere_matches_reflection_reference(gpu_run, bundled_hdris):
+    path = [p for p in bundled_hdris if "courtyard" in p][0]
+    sphere = uv_sphere(128, 64)
+    cam = _camera()
+    inst = InstanceData(mesh_key=sphere.key, matrix=np.eye(4), materials=(MaterialData("MIRROR"),))
+    res = gpu_run(_render, path, cam, [inst], {sphere.key: sphere})
+    # analytic reference: ray / unit sphere intersection, reflect, look up the latlong
+    d = cam.ray_directions()
+    o = cam.position
+    b = d @ o
+    disc = b * b - (o @ o - 1.0)
+    hit = disc > 0
+    t = -b - np.sqrt(np.where(hit, disc, 0.0))
+    p = o + t[..., None] * d
+    n = p / np.linalg.norm(p, axis=-1, keepdims=True)
+    r = d - 2.0 * (d * n).sum(-1, keepdims=True) * n
+    img = probe_io.load_probe(path).pixels
+    ref = cubemap.sample_equirect(img, r)
+    cos_view = -(d * n).sum(-1)
+    inner = hit & (cos_view > 0.3)  # away from the silhouette
+    assert inner.sum() > 1000
+    err = _rel(res.hdr[..., :3].astype(np.float64), ref)[inner]
+    assert np.median(err) < 0.025, np.median(err)
+
+
+def test_background_matches_cube_pipeline_reference(gpu_run, bundled_hdris):
+    """GPU cube build + hand-filtered seamless lookup vs the same maths in fp64
+    (cube_from_equirect + sample_cube): only fp32 rounding separates them (measured median
+    5.7e-5, max 2.4e-3 on forest at 512)."""
+    path = [p for p in bundled_hdris if "forest" in p][0]
+    cam = _camera(target=(0.9, 0.0, 0.9))  # looks across a cube edge and corner
+    res = gpu_run(_render, path, cam, cube_size=512)
+    img = probe_io.load_probe(path).pixels
+    ref = cubemap.sample_cube(cubemap.cube_from_equirect(img, 512), cam.ray_directions())
+    err = _rel(res.hdr[..., :3].astype(np.float64), ref)
+    assert np.median(err) < 5e-4, np.median(err)
+    assert np.percentile(err, 99.9) < 2e-2
