@@ -67,3 +67,13 @@ def bundled_hdris():
     """Paths of the CC0 HDRIs that ship inside bpy (1024x512 EXR)."""
     d = bpy.utils.system_resource("DATAFILES", path="studiolights/world")
     return sorted(os.path.join(d, f) for f in os.listdir(d) if f.endswith(".exr"))
+
+
+@pytest.fixture(scope="session")
+def addon():
+    """hdribl registered from the repository (once per test session)."""
+    import hdribl_addon
+
+    if not hasattr(bpy.types.Scene, "hdribl"):
+        hdribl_addon.register()
+    return hdribl_addon

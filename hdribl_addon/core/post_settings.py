@@ -1,7 +1,7 @@
-"""Settings of the HDR post chain (exposure, bloom, vignette, tone mapping) as plain data.
+"""Settings of the HDR post chain (exposure, adaptation, bloom, vignette, tone mapping) as plain data.
 
 Field names match the properties of ``scene.hdribl``: ``scene.py`` copies every field whose
-name exists there.
+name exists there. The dataclass is frozen (hashable): GPU passes pick shader variants from it.
 """
 from __future__ import annotations
 
@@ -10,8 +10,33 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class PostSettings:
+    # --- exposure (Jorge & Frishert 2007, eq. 3-4) ---------------------------------------------
     exposure_mode: str = "AUTO"  # AUTO | MANUAL
-    exposure: float = 0.0  # stops, MANUAL
-    tonemap: str = "REINHARD_RGB"  # REINHARD_RGB | REINHARD_LUMINANCE | NONE
+    exposure: float = 0.0  # stops: the exposure in MANUAL, a compensation added in AUTO
+    # base of the automatic key, eq. (3): the seed writes 1.2; Reinhard 2002 uses 0.18 (the
+    # "middle grey" key). With 1.2 the log-average maps to ~1.2 before the curve, with 0.18 to 0.18.
+    key_base: float = 1.2
+    exposure_min: float = -10.0  # stops, clamp of the automatic exposure
+    exposure_max: float = 10.0  # stops
+    # --- temporal adaptation (eq. 5-6, made time-based) ----------------------------------------
+    use_adaptation: bool = True
+    # rate constants in 1/s of the step ratio 1 - 2^(-speed dt); 4.56/s = the seed's 0.1 per
+    # frame at 30 fps (-30 log2 0.9). "up" = exposure rising (scene got darker).
+    adapt_speed_up: float = 4.56
+    adapt_speed_down: float = 4.56
+    adapt_delay: float = 0.5  # s: Exp_base of eq. (5) is the exposure this long ago
+    # --- tone mapping --------------------------------------------------------------------------
+    tonemap: str = "REINHARD_RGB"  # REINHARD_RGB (eq. 2) | REINHARD_LUMINANCE (eq. 1) | NONE
+    # --- bloom (section 2.4) -------------------------------------------------------------------
     use_bloom: bool = True
+    bloom_threshold: float = 4.0  # bright-pass threshold, in multiples of the log-average Lw
+    bloom_softness: float = 0.5  # soft knee half-width, as a fraction of the threshold
+    bloom_intensity: float = 0.2  # weight of the bloom added to the image
+    bloom_levels: int = 5  # mip levels 1..6 (level k = 1/2^k resolution)
+    bloom_falloff: float = 1.0  # per-level weight ratio: w_k ~ falloff^(k-1), normalised to 1
+    bloom_taps: int = 9  # binomial taps per 1-D blur (Pascal row taps-1): 5, 7, 9, 11, 13
+    # --- vignette ------------------------------------------------------------------------------
     use_vignette: bool = False
+    vignette_strength: float = 0.5  # darkening at the corners (0 = none, 1 = black)
+    vignette_radius: float = 0.6  # normalised radius (centre 0, corner 1) where it starts
+    vignette_softness: float = 0.4  # width of the transition, normalised radius

@@ -80,9 +80,21 @@ class _MeshBatches:
             self.ranges.append((slot, gpu.types.GPUBatch(type="TRIS", buf=vbo)))
 
 
+_SHARED_PROBES = []
+
+
+def shared_probe_cache() -> probe_gpu.ProbeCache:
+    """One probe cache per process: GPU textures outlive a render() call (PLATFORM.md), so a
+    second render with the same probe and settings converts nothing."""
+    if not _SHARED_PROBES:
+        _SHARED_PROBES.append(probe_gpu.ProbeCache())
+    return _SHARED_PROBES[0]
+
+
 class Pipeline:
-    def __init__(self):
-        self.probes = probe_gpu.ProbeCache()
+    def __init__(self, probes: probe_gpu.ProbeCache | None = None):
+        self.probes = probes if probes is not None else shared_probe_cache()
+        self.display_texture = None
         self.post = PostChain()
         self._meshes: dict[str, _MeshBatches] = {}
         self._size = None
@@ -172,6 +184,7 @@ class Pipeline:
         times["scene"] = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
         display, post_stats = self.post.run(hdr, frame.post, frame.dt)
+        self.display_texture = display
         times["post"] = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
         hdr_np = sl.read_texture(hdr) if read_hdr else None

@@ -1,32 +1,82 @@
-"""The HDR post chain: HDR texture in, display-referred texture out, plus frame statistics."""
+"""The HDR post chain: HDR texture in, display-referred texture out, plus frame statistics.
+
+Frame graph (gpu/post_graph.py), passes culled by what the display needs:
+    luminance   GPU reduction -> Lmin, Lmax, Lw (4 floats read back)  [AUTO, or bloom in AUTO]
+    exposure    CPU: key (eq. 3), target (eq. 4), adaptation (eq. 5-6) [always, trivial]
+    bloom_*     prefilter (bright-pass + Karis) -> blur/down per level  [use_bloom]
+    bloom_energy  reads the smallest level (a few hundred texels)         [use_bloom]
+    final       sanitize + bloom + exposure + vignette + tone curve      [always]
+MANUAL mode runs no reduction: the bloom threshold then uses the Lw that AUTO would map to
+the same exposure with alpha = key_base (Lw_ref = key_base / exposure).
+
+One PostChain per engine instance (final render, viewport): it owns the adaptation state and
+the targets, rebuilt only when the frame size (or the bloom level count) changes.
+"""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import asdict, dataclass, field
 
+from ..core import bloom as core_bloom
+from ..core import exposure as core_exposure
+from ..core.luminance import LumStats
 from ..core.post_settings import PostSettings
+from . import post_reduce
 from . import shader_lib as sl
+from .post_bloom import BloomChain
+from .post_graph import FrameGraph, Pass
+
+MAX_BLOOM_LEVELS = 6
 
 
-def _tonemap_spec(tonemap: str) -> sl.ShaderSpec:
+def final_spec(tonemap: str, bloom_levels: int, vignette: bool) -> sl.ShaderSpec:
+    samplers = [(0, "FLOAT_2D", "hdr")]
+    defines = [(f"TONEMAP_{tonemap}", 1)]
+    push = [("FLOAT", "exposure")]
+    if bloom_levels > 0:
+        samplers += [(k, "FLOAT_2D", f"bloom{k}") for k in range(1, bloom_levels + 1)]
+        defines += [("USE_BLOOM", 1), ("BLOOM_LEVELS", bloom_levels)]
+        push += [("VEC4", "bloom_w0"), ("VEC4", "bloom_w1")]
+    if vignette:
+        defines.append(("USE_VIGNETTE", 1))
+        push.append(("VEC4", "vignette"))
     return sl.ShaderSpec(
         name="hdribl_tonemap",
-        sources=("post_tonemap_frag.glsl",),
-        samplers=((0, "FLOAT_2D", "hdr"),),
-        push=(("FLOAT", "exposure"),),
-        defines=((f"TONEMAP_{tonemap}", 1),),
+        sources=("post_common.glsl", "post_tonemap_frag.glsl"),
+        samplers=tuple(samplers),
+        push=tuple(push),
+        defines=tuple(defines),
     )
 
 
 @dataclass
 class PostStats:
-    exposure: float = 1.0  # linear multiplier applied
+    exposure: float = 1.0  # linear multiplier applied (incl. compensation)
     pass_ms: dict = field(default_factory=dict)
+    exposure_stops: float = 0.0  # log2(exposure)
+    target_stops: float | None = None  # eq. (4) target of this frame, before adaptation (AUTO)
+    alpha: float | None = None  # key of eq. (3) (AUTO)
+    lmin: float | None = None
+    lmax: float | None = None
+    lw: float | None = None  # log-average luminance
+    valid_fraction: float | None = None  # pixels with finite luminance
+    bloom_energy: float | None = None  # mean scene-linear luminance added by the bloom
+    adapting: bool = False  # exposure still moving (viewport: keep redrawing)
+    passes: list = field(default_factory=list)  # passes that ran, in order
+    reduction: str = ""
+
+    def as_dict(self) -> dict:
+        return asdict(self)
 
 
 class PostChain:
-    """Owns the post targets (rebuilt only when the size changes)."""
+    """Owns the post targets and the adaptation state of one view."""
 
-    def __init__(self):
+    def __init__(self, reduction: str = post_reduce.DEFAULT):
+        self.reduction = post_reduce.Reduction(reduction)
+        self.bloom = BloomChain()
+        self.adaptation = core_exposure.Adaptation()
+        self.sync_timing = False  # True: finish each pass before timing it (bench)
         self._size = None
         self._out = None
         self._fb = None
@@ -40,16 +90,118 @@ class PostChain:
             self._size = (w, h)
         return self._out, self._fb
 
+    def reset(self) -> None:
+        """Forget the adaptation history (next frame starts at its target)."""
+        self.adaptation = core_exposure.Adaptation()
+
+    # --- the graph ------------------------------------------------------------------------
+    def _graph(self, s: PostSettings, dt: float, stats: PostStats) -> FrameGraph:
+        auto = s.exposure_mode == "AUTO"
+        nlev = min(max(int(s.bloom_levels), 1), MAX_BLOOM_LEVELS) if s.use_bloom else 0
+        taps = max(3, int(s.bloom_taps) | 1)
+        passes = []
+
+        def luminance(res):
+            hdr = res["hdr"]
+            res["lum"] = self.reduction.run(hdr)
+
+        passes.append(Pass("luminance", ("hdr",), ("lum",), luminance))
+
+        def exposure(res):
+            if auto:
+                st: LumStats = res["lum"]
+                alpha, target = core_exposure.target_exposure(st, s.key_base, s.exposure_min, s.exposure_max)
+                if s.use_adaptation:
+                    stops = self.adaptation.step(target, dt, s.adapt_speed_up, s.adapt_speed_down, s.adapt_delay)
+                    stats.adapting = self.adaptation.adapting(s.adapt_delay)
+                else:
+                    stops = self.adaptation.reset(target)
+                stops += float(s.exposure)
+                stats.alpha, stats.target_stops = alpha, target
+                stats.lmin, stats.lmax, stats.lw = st.lmin, st.lmax, st.log_avg
+                stats.valid_fraction = st.valid / max(st.valid + st.invalid, 1)
+                res["lw_ref"] = st.log_avg
+            else:
+                self.adaptation = core_exposure.Adaptation()
+                stops = float(s.exposure)
+            stats.exposure_stops = stops
+            stats.exposure = res["exposure"] = 2.0 ** stops
+            if not auto:
+                res["lw_ref"] = s.key_base / res["exposure"]
+
+        passes.append(Pass("exposure", ("lum",) if auto else (), ("exposure", "lw_ref"), exposure))
+
+        if nlev:
+            def prefilter(res):
+                w, h = res["hdr"].width, res["hdr"].height
+                self.bloom.targets(w, h, nlev)
+                t = max(float(s.bloom_threshold), 0.0) * res["lw_ref"]
+                self.bloom.prefilter(res["hdr"], t, max(float(s.bloom_softness), 0.0) * t, res["exposure"])
+                res["bloom_L1"] = self.bloom.levels[0]["tex"]
+
+            passes.append(Pass("bloom_prefilter", ("hdr", "exposure", "lw_ref"), ("bloom_L1",), prefilter,
+                               lambda: self.bloom.levels[0]["fb"]))
+            for k in range(nlev):
+                def blur(res, k=k):
+                    self.bloom.blur_level(k, taps)
+                    res[f"bloom_B{k + 1}"] = self.bloom.levels[k]["tex"]
+
+                passes.append(Pass(f"bloom_blur{k + 1}", (f"bloom_L{k + 1}",), (f"bloom_B{k + 1}",), blur,
+                                   lambda k=k: self.bloom.levels[k]["fb"]))
+                if k + 1 < nlev:
+                    def down(res, k=k):
+                        self.bloom.down(k)
+                        res[f"bloom_L{k + 2}"] = self.bloom.levels[k + 1]["tex"]
+
+                    passes.append(Pass(f"bloom_down{k + 2}", (f"bloom_B{k + 1}",), (f"bloom_L{k + 2}",), down,
+                                       lambda k=k: self.bloom.levels[k + 1]["fb"]))
+
+            def energy(res):
+                stats.bloom_energy = self.bloom.energy(None) * float(s.bloom_intensity)
+                res["bloom_energy"] = stats.bloom_energy
+
+            passes.append(Pass("bloom_energy", (f"bloom_B{nlev}",), ("bloom_energy",), energy))
+
+        def final(res):
+            hdr = res["hdr"]
+            w, h = hdr.width, hdr.height
+            out, fb = self._targets(w, h)
+            sh = sl.shader(final_spec(s.tonemap, nlev, bool(s.use_vignette)))
+            wts = list(core_bloom.level_weights(nlev, s.bloom_falloff) * float(s.bloom_intensity)) if nlev else []
+            wts += [0.0] * (8 - len(wts))
+
+            def bind(sh):
+                sh.uniform_sampler("hdr", hdr)
+                sh.uniform_float("exposure", float(res["exposure"]))
+                for k in range(1, nlev + 1):
+                    sh.uniform_sampler(f"bloom{k}", res[f"bloom_B{k}"])
+                if nlev:
+                    sh.uniform_float("bloom_w0", wts[0:4])
+                    sh.uniform_float("bloom_w1", wts[4:8])
+                if s.use_vignette:
+                    sh.uniform_float("vignette", [float(s.vignette_strength), float(s.vignette_radius),
+                                                  float(s.vignette_softness), w / h])
+
+            sl.draw_fullscreen(sh, fb, w, h, bind)
+            res["display"] = out
+
+        reads = ("hdr", "exposure") + tuple(f"bloom_B{k}" for k in range(1, nlev + 1))
+        passes.append(Pass("final", reads, ("display",), final, lambda: self._fb))
+        return FrameGraph(passes)
+
+    def outputs(self, s: PostSettings) -> tuple[str, ...]:
+        return ("display", "bloom_energy") if s.use_bloom else ("display",)
+
     def run(self, hdr_tex, settings: PostSettings, dt: float = 0.0):
-        """Expose and tone-map ``hdr_tex``; returns (display texture, PostStats)."""
-        w, h = hdr_tex.width, hdr_tex.height
-        out, fb = self._targets(w, h)
-        exposure = 2.0 ** float(settings.exposure)
-        sh = sl.shader(_tonemap_spec(settings.tonemap))
+        """Expose, bloom, vignette and tone-map ``hdr_tex`` (RGBA32F, scene-linear).
 
-        def bind(s):
-            s.uniform_sampler("hdr", hdr_tex)
-            s.uniform_float("exposure", exposure)
-
-        sl.draw_fullscreen(sh, fb, w, h, bind)
-        return out, PostStats(exposure=exposure)
+        ``dt``: seconds since this view's previous frame (0 = first frame / still render:
+        the exposure jumps to its target). Returns (display texture RGBA32F, PostStats).
+        """
+        stats = PostStats(reduction=self.reduction.variant)
+        graph = self._graph(settings, float(dt) if math.isfinite(dt) else 0.0, stats)
+        res = {"hdr": hdr_tex}
+        outputs = self.outputs(settings)
+        stats.passes = [p.name for p in graph.needed(outputs)]
+        stats.pass_ms = graph.execute(res, outputs, sync=self.sync_timing)
+        return res["display"], stats

@@ -8,11 +8,8 @@
  * llvmpipe's hardware filter quantises its weights to 8 bits (GPU vs fp64 median error
  * 3.3e-3 on a detailed probe, against ~1e-6 by hand).
  *
- * probe_encode / probe_decode: the storage format (PROBE_FLOAT; RGBE variants in rgbe.glsl). */
-#ifndef PROBE_RGBE
-vec4 probe_encode(vec3 c) { return vec4(c, 1.0); }
-vec3 probe_decode(vec4 t) { return t.rgb; }
-#endif
+ * probe_encode / probe_decode: the storage format, from rgbe.glsl (PROBE_RGBE8, PROBE_RGBE16,
+ * PROBE_FP16 or float). Sources: cube_common.glsl, rgbe.glsl, then this file. */
 
 vec3 probe_fetch_face(int face, ivec2 p, int n)
 {

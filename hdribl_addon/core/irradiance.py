@@ -1,0 +1,114 @@
+"""Diffuse irradiance of a probe, fp64: brute-force convolution, the report's irradiance cube,
+SH9 with and without deringing, and their measured error.
+
+Irradiance (what a Lambertian surface with normal n receives):
+
+    E(n) = ∫ L(ω) max(0, n · ω) dω          (diffuse radiance = albedo · E / π)
+
+computed exactly by summing over the texels of a latitude-longitude image with their exact
+solid angles. The integrand is smooth except at the terminator, so a latlong box-reduced to
+a few thousand texels (radiance averaged over solid angle, energy kept exactly) gives E to
+~1e-3: the report's "downsampled" convolution.
+
+Methods (``ProbeRequest.irradiance``):
+* ``'SH9'``: 9 coefficients (core/sh.py), windowed (deringed) like Filament; evaluated per
+  pixel in shaders/probe_irradiance.glsl.
+* ``'CONVOLUTION'``: the report's cosine-convolved cube, built here on the CPU (fp64) from a
+  128 x 64 reduction, ``IRRADIANCE_CUBE_SIZE`` texels per face, read in the shader with the
+  same seamless bilinear filter as the radiance cube.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import cubemap, sh
+
+IRRADIANCE_METHODS = ("SH9", "CONVOLUTION")
+# 16 x 16 per face: bilinear reconstruction of the convolved cube against the exact E at
+# random normals is below 0.1 % mean on the shipped probes (see tests/test_probe_irradiance.py).
+IRRADIANCE_CUBE_SIZE = 16
+CONVOLUTION_SOURCE = (64, 128)  # (h, w) of the reduced latlong the convolution sums over
+REFERENCE_SOURCE = (128, 256)  # (h, w) used for the fp64 reference in error reports
+
+
+def reduce_latlong(img: np.ndarray, oh: int, ow: int) -> np.ndarray:
+    """Box-reduce a latlong (h, w, c) to (oh, ow, c), averaging radiance over solid angle
+    (rows weighted by their exact solid angle), so Σ L dω is kept exactly. Output texel j
+    covers input texels [floor(j n / o), floor((j + 1) n / o)). No-op if already that small."""
+    img = np.asarray(img, dtype=np.float64)
+    h, w = img.shape[:2]
+    oh, ow = min(oh, h), min(ow, w)
+    if (oh, ow) == (h, w):
+        return img
+    rows = (np.arange(oh) * h) // oh
+    cols = (np.arange(ow) * w) // ow
+    sa = cubemap.equirect_solid_angles(h, 1)[:, 0]  # per row, any width
+    ws = np.add.reduceat(sa, rows)
+    a = np.add.reduceat(img * sa[:, None, None], rows, axis=0) / ws[:, None, None]
+    cnt = np.diff(np.append(cols, w)).astype(np.float64)
+    return np.add.reduceat(a, cols, axis=1) / cnt[None, :, None]
+
+
+def brute_force(img: np.ndarray, normals: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Exact E(n) (..., c) of the latlong ``img`` for unit normals (..., 3) (fp64 sum)."""
+    img = np.asarray(img, dtype=np.float64)
+    h, w, c = img.shape
+    dirs = cubemap.equirect_texel_dirs(h, w).reshape(-1, 3)
+    Lw = (img * cubemap.equirect_solid_angles(h, w)[:, :, None]).reshape(-1, c)
+    nn = np.asarray(normals, dtype=np.float64)
+    flat = nn.reshape(-1, 3)
+    out = np.empty((len(flat), c))
+    for i in range(0, len(flat), chunk):
+        cos = np.maximum(flat[i:i + chunk] @ dirs.T, 0.0)
+        out[i:i + chunk] = cos @ Lw
+    return out.reshape(nn.shape[:-1] + (c,))
+
+
+def convolution_cube(img: np.ndarray, m: int = IRRADIANCE_CUBE_SIZE) -> np.ndarray:
+    """The report's diffuse map: E at every texel centre of an m x m x 6 cube, (6, m, m, 3)."""
+    small = reduce_latlong(img, *CONVOLUTION_SOURCE)
+    return brute_force(small, cubemap.cube_texel_dirs(m))
+
+
+def error_normals(count: int = 1024, seed: int = 7) -> np.ndarray:
+    """Fixed pseudo-random unit normals (uniform on the sphere) for error reports."""
+    v = np.random.default_rng(seed).normal(size=(count, 3))
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def relative_error(e: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Per normal: Σ_c |e - ref| / Σ_c ref (ref floored at 1e-6 of its mean)."""
+    den = ref.sum(-1)
+    den = np.maximum(den, 1e-6 * max(float(den.mean()), 1e-30))
+    return np.abs(e - ref).sum(-1) / den
+
+
+def sh9(img: np.ndarray) -> dict:
+    """SH9 of a latlong: radiance coefficients, deringing window, and the coefficient table
+    the shader reads (9 x vec3, Â_l · window_l · L_lm)."""
+    L = sh.project_equirect(img)
+    window, cutoff = sh.deringing_window(L)
+    return {
+        "L": L,
+        "window": window,
+        "cutoff": cutoff,
+        "coeffs": sh.irradiance_coeffs(L, window),
+        "coeffs_raw": sh.irradiance_coeffs(L),
+    }
+
+
+def error_report(img: np.ndarray, sh_data: dict | None = None, cube: np.ndarray | None = None) -> dict:
+    """Mean and max relative error of SH9 (windowed and raw) and of the convolution cube (if
+    given) against the fp64 brute-force convolution at :func:`error_normals`."""
+    n = error_normals()
+    ref = brute_force(reduce_latlong(img, *REFERENCE_SOURCE), n)
+    sh_data = sh_data or sh9(img)
+    y = sh.basis(n)
+    out = {}
+    for key, coeffs in (("sh9_windowed", sh_data["coeffs"]), ("sh9_raw", sh_data["coeffs_raw"])):
+        err = relative_error(y @ coeffs, ref)
+        out[key] = {"mean": float(err.mean()), "max": float(err.max())}
+    if cube is not None:
+        err = relative_error(cubemap.sample_cube(cube, n), ref)
+        out["convolution"] = {"mean": float(err.mean()), "max": float(err.max())}
+    return out

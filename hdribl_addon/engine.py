@@ -1,0 +1,174 @@
+"""The HDR IBL RenderEngine: final renders and the interactive viewport.
+
+Both paths are thin callers of one pipeline (gpu/pipeline.py) fed by one bridge (scene.py):
+``render`` -> :func:`render_final`, ``view_update``/``view_draw`` -> :class:`ViewportSession`.
+``gpu`` is imported lazily inside the callbacks, never at register time.
+"""
+from __future__ import annotations
+
+import time
+import traceback
+
+import bpy
+import numpy as np
+
+from . import frames
+from . import scene as bridge
+from .core.probe_io import ProbeError
+
+HDR_PASS = "HDR"
+
+
+def _finite(a: np.ndarray) -> tuple[np.ndarray, int]:
+    """Last guard before pixels reach Blender: no NaN or Inf is ever written."""
+    bad = ~np.isfinite(a)
+    n = int(np.count_nonzero(bad))
+    if n:
+        a = np.where(bad, np.float32(0.0), a)
+    return a, n
+
+
+class FinalRender:
+    """State of one engine instance's final renders (an animation reuses it per frame)."""
+
+    def __init__(self):
+        from .gpu.pipeline import Pipeline
+
+        self.pipeline = Pipeline()
+        self.bridge = bridge.SceneBridge()
+        self.last_time = None
+
+    def frame(self, depsgraph):
+        scene = depsgraph.scene
+        w, h = bridge.render_size(scene)
+        fps = scene.render.fps / scene.render.fps_base
+        t = scene.frame_current / fps
+        dt = 0.0 if self.last_time is None or t <= self.last_time else t - self.last_time
+        self.last_time = t
+        self.bridge.tag_all()  # final renders re-read geometry every frame (animation)
+        cam = bridge.render_camera(depsgraph, w, h)
+        data = self.bridge.frame(depsgraph, cam, time=t, dt=dt)
+        return self.pipeline.render(data, read_hdr=True, read_display=True)
+
+
+def render_final(engine, depsgraph) -> None:
+    """RenderEngine.render: one frame into the Combined and HDR passes."""
+    if getattr(engine, "_hdribl_final", None) is None:
+        engine._hdribl_final = FinalRender()
+    try:
+        result = engine._hdribl_final.frame(depsgraph)
+    except (bridge.BridgeError, ProbeError) as exc:
+        engine.report({"ERROR"}, f"HDR IBL: {exc}")
+        return
+    except Exception as exc:  # a bug of ours: tell the user, keep Blender running, write nothing
+        traceback.print_exc()
+        engine.report({"ERROR"}, f"HDR IBL internal error: {type(exc).__name__}: {exc}")
+        return
+    h, w = result.display.shape[:2]
+    display, bad = _finite(result.display)
+    hdr, bad_hdr = _finite(result.hdr)
+    if bad or bad_hdr:
+        engine.report({"WARNING"}, f"HDR IBL: {bad + bad_hdr} non-finite values replaced by 0")
+    result.stats["nonfinite_replaced"] = bad + bad_hdr
+    engine.add_pass(HDR_PASS, 4, "RGBA")
+    rr = engine.begin_result(0, 0, w, h)
+    layer = rr.layers[0]
+    layer.passes["Combined"].rect.foreach_set(display.ravel())
+    hdr_pass = layer.passes.get(HDR_PASS) if hasattr(layer.passes, "get") else None
+    if hdr_pass is None:
+        for p in layer.passes:
+            if p.name == HDR_PASS:
+                hdr_pass = p
+    if hdr_pass is not None:
+        hdr_pass.rect.foreach_set(hdr.ravel())
+    engine.end_result(rr)
+    if not frames.capturing():
+        result.hdr = result.display = None
+    frames.record(result)
+
+
+class ViewportSession:
+    """The viewport path: same bridge and pipeline, camera from the region, wall-clock time.
+
+    :meth:`draw` returns the display texture; headless tests drive it with a simulated
+    region (any object with ``view_matrix`` and ``window_matrix``) inside a GPU context.
+    """
+
+    def __init__(self):
+        from .gpu.pipeline import Pipeline
+
+        self.pipeline = Pipeline()
+        self.bridge = bridge.SceneBridge()
+        self.meshes = None
+        self.last_time = None
+        self.error = None
+
+    def update(self, depsgraph) -> None:
+        self.bridge.tag_updates(depsgraph)
+
+    def draw(self, depsgraph, region_data, width: int, height: int, now: float | None = None):
+        now = time.perf_counter() if now is None else now
+        dt = 0.0 if self.last_time is None else max(0.0, now - self.last_time)
+        self.last_time = now
+        cam = bridge.viewport_camera(region_data, width, height)
+        data = self.bridge.frame(depsgraph, cam, previous=self.meshes, time=now, dt=dt)
+        self.meshes = data.meshes
+        result = self.pipeline.render(data, read_hdr=False, read_display=False)
+        frames.record(result)
+        return self.pipeline.display_texture, result.stats
+
+
+class HDRIBLRenderEngine(bpy.types.RenderEngine):
+    bl_idname = "HDRIBL"
+    bl_label = "HDR IBL"
+    bl_use_gpu_context = True
+    bl_use_preview = False
+    bl_use_postprocess = True
+
+    def render(self, depsgraph):
+        render_final(self, depsgraph)
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")
+        self.register_pass(scene, renderlayer, HDR_PASS, 4, "RGBA", "COLOR")
+
+    def view_update(self, context, depsgraph):
+        if getattr(self, "_hdribl_view", None) is None:
+            self._hdribl_view = ViewportSession()
+        self._hdribl_view.update(depsgraph)
+
+    def view_draw(self, context, depsgraph):
+        import gpu
+        from gpu_extras.presets import draw_texture_2d
+
+        if getattr(self, "_hdribl_view", None) is None:
+            self._hdribl_view = ViewportSession()
+        region = context.region
+        try:
+            tex, stats = self._hdribl_view.draw(depsgraph, context.region_data, region.width, region.height)
+        except (bridge.BridgeError, ProbeError) as exc:
+            if self._hdribl_view.error != str(exc):
+                self._hdribl_view.error = str(exc)
+                print(f"HDR IBL: {exc}")
+            return
+        self._hdribl_view.error = None
+        gpu.state.blend_set("ALPHA_PREMULT")
+        self.bind_display_space_shader(depsgraph.scene)
+        draw_texture_2d(tex, (0, 0), region.width, region.height)
+        self.unbind_display_space_shader()
+        gpu.state.blend_set("NONE")
+        if stats.get("adapting"):
+            self.tag_redraw()  # exposure still moving towards its target
+
+
+classes = (HDRIBLRenderEngine,)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+
+
+def unregister():
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)

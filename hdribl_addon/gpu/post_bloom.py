@@ -1,0 +1,106 @@
+"""Bloom on the GPU (section 2.4 of the report): bright-pass + Karis 2x2 to level 1, then per
+level a separable binomial blur (x then y) and a 2x2 box down to the next level. The blurred
+levels B_1..B_n are sampled bilinearly and weighted in the final pass (post_tonemap_frag.glsl).
+All levels are RGBA16F (FP16 as the report suggests; no RGBE in the blur chain); the bright-pass
+output is clamped to the FP16 range. fp64 reference: core/bloom.py.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import bloom as core_bloom
+from . import shader_lib as sl
+
+FORMAT = "RGBA16F"
+
+PREFILTER = sl.ShaderSpec(
+    name="hdribl_bloom_prefilter",
+    sources=("post_common.glsl", "post_bloom_prefilter_frag.glsl"),
+    samplers=((0, "FLOAT_2D", "hdr"),),
+    push=(("FLOAT", "threshold"), ("FLOAT", "knee"), ("FLOAT", "exposure")),
+)
+DOWN = sl.ShaderSpec(
+    name="hdribl_bloom_down",
+    sources=("post_bloom_down_frag.glsl",),
+    samplers=((0, "FLOAT_2D", "src"),),
+)
+
+
+def blur_spec(taps: int) -> sl.ShaderSpec:
+    return sl.ShaderSpec(
+        name="hdribl_bloom_blur",
+        sources=("post_bloom_blur_frag.glsl",),
+        samplers=((0, "FLOAT_2D", "src"),),
+        push=(("INT", "axis"),),
+        defines=(("TAPS", int(taps)),),
+    )
+
+
+class BloomChain:
+    """Level targets (rebuilt when the frame size, level count or format changes)."""
+
+    def __init__(self, fmt: str = FORMAT):
+        self.format = fmt
+        self._key = None
+        self.levels = []  # per level: dict(tex, fb, tmp, tmp_fb, size)
+
+    def targets(self, w: int, h: int, n: int):
+        import gpu
+
+        key = (w, h, n, self.format)
+        if self._key != key:
+            self.levels = []
+            for size in core_bloom.level_sizes(w, h, n):
+                t = gpu.types.GPUTexture(size, format=self.format)
+                tmp = gpu.types.GPUTexture(size, format=self.format)
+                self.levels.append(dict(tex=t, fb=gpu.types.GPUFrameBuffer(color_slots=(t,)),
+                                        tmp=tmp, tmp_fb=gpu.types.GPUFrameBuffer(color_slots=(tmp,)),
+                                        size=size))
+            self._key = key
+        return self.levels
+
+    def prefilter(self, hdr_tex, threshold: float, knee: float, exposure: float) -> None:
+        lv = self.levels[0]
+        sh = sl.shader(PREFILTER)
+
+        def bind(s):
+            s.uniform_sampler("hdr", hdr_tex)
+            s.uniform_float("threshold", float(threshold))
+            s.uniform_float("knee", float(knee))
+            s.uniform_float("exposure", float(exposure))
+
+        sl.draw_fullscreen(sh, lv["fb"], *lv["size"], bind)
+
+    def blur_level(self, k: int, taps: int) -> None:
+        """B_k = blur_y(blur_x(L_k)), in place in level k (via its tmp target)."""
+        lv = self.levels[k]
+        sh = sl.shader(blur_spec(taps))
+
+        def bx(s):
+            s.uniform_sampler("src", lv["tex"])
+            s.uniform_int("axis", 0)
+
+        def by(s):
+            s.uniform_sampler("src", lv["tmp"])
+            s.uniform_int("axis", 1)
+
+        sl.draw_fullscreen(sh, lv["tmp_fb"], *lv["size"], bx)
+        sl.draw_fullscreen(sh, lv["fb"], *lv["size"], by)
+
+    def down(self, k: int) -> None:
+        """L_{k+1} = box(B_k)."""
+        src, dst = self.levels[k], self.levels[k + 1]
+        sl.draw_fullscreen(sl.shader(DOWN), dst["fb"], *dst["size"],
+                           lambda s: s.uniform_sampler("src", src["tex"]))
+
+    def energy(self, weights) -> float:
+        """Mean luminance the bloom adds (scene-linear, before intensity): read the smallest
+        level (1/2^n of the frame, e.g. 60x34 texels at 1080p with 5 levels) - the blur and the
+        box keep the mean, so every level has (to edge effects) the same mean."""
+        lv = self.levels[-1]
+        w, h = lv["size"]
+        buf = lv["fb"].read_color(0, 0, w, h, 4, 0, "FLOAT")
+        buf.dimensions = w * h * 4
+        a = np.asarray(buf, dtype=np.float64).reshape(h, w, 4)
+        del weights
+        return float((a[..., :3] @ np.array((0.2126, 0.7152, 0.0722))).mean())

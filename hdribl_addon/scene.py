@@ -1,0 +1,282 @@
+"""The one bridge: Blender's depsgraph -> plain dataclasses (core/scene_data.py).
+
+Nothing past this module sees ``bpy``. :class:`SceneBridge` is kept per engine instance so the
+viewport can skip re-extracting meshes that did not change (it counts extractions).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import fields
+
+import bpy
+import numpy as np
+
+from .core.post_settings import PostSettings
+from .core.scene_data import CameraData, FrameData, InstanceData, MaterialData, MeshData, ProbeRequest
+
+ADDON_DIR = os.path.dirname(os.path.abspath(__file__))
+# probes/ sits beside hdribl_addon/ both in the repository and inside the built extension
+SHIPPED_PROBES = os.path.join(os.path.dirname(ADDON_DIR), "probes")
+DEFAULT_PROBE_NAME = "courtyard.exr"
+
+MESH_LIKE = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES"}
+
+
+class BridgeError(Exception):
+    """A scene the engine cannot render (no camera, unusable probe); shown to the user."""
+
+
+# --- probe -----------------------------------------------------------------------------------
+
+def default_probe_path() -> str:
+    """The shipped default probe, falling back to the same HDRI bundled with Blender."""
+    p = os.path.join(SHIPPED_PROBES, DEFAULT_PROBE_NAME)
+    if os.path.isfile(p):
+        return p
+    return os.path.join(bpy.utils.system_resource("DATAFILES", path="studiolights/world"), DEFAULT_PROBE_NAME)
+
+
+def world_environment(scene) -> tuple[str, float] | None:
+    """(absolute path, Z rotation in radians) of the World's Environment Texture, if any.
+
+    The rotation is the Z rotation of a Mapping node feeding the texture's Vector input.
+    """
+    world = scene.world
+    if world is None or world.node_tree is None:
+        return None
+    for node in world.node_tree.nodes:
+        if node.type == "TEX_ENVIRONMENT" and node.image is not None:
+            path = bpy.path.abspath(node.image.filepath, library=node.image.library)
+            if not path or not os.path.isfile(path):
+                continue
+            rot = 0.0
+            vec = node.inputs.get("Vector")
+            if vec is not None and vec.is_linked:
+                src = vec.links[0].from_node
+                if src.type == "MAPPING":
+                    r = src.inputs.get("Rotation")
+                    if r is not None and not r.is_linked:
+                        rot = float(r.default_value[2])
+            return os.path.normpath(path), rot
+    return None
+
+
+def probe_request(scene) -> ProbeRequest:
+    s = scene.hdribl
+    rotation = float(getattr(s, "probe_rotation", 0.0))
+    if s.probe:
+        path = bpy.path.abspath(s.probe)
+    else:
+        env = world_environment(scene)
+        if env is not None:
+            path, world_rot = env
+            rotation += world_rot
+        else:
+            path = default_probe_path()
+    kwargs = {}
+    for name in ("layout", "irradiance"):
+        prop = "probe_layout" if name == "layout" else name
+        if hasattr(s, prop) and name in ProbeRequest.__dataclass_fields__:
+            kwargs[name] = getattr(s, prop)
+    return ProbeRequest(path=os.path.normpath(path), storage=s.storage, cube_size=int(s.cube_size),
+                        rotation=rotation, **kwargs)
+
+
+# --- settings and materials ------------------------------------------------------------------
+
+def post_settings(scene) -> PostSettings:
+    """Copy every PostSettings field that ``scene.hdribl`` has a property for."""
+    s = scene.hdribl
+    values = {}
+    for f in fields(PostSettings):
+        if hasattr(s, f.name):
+            v = getattr(s, f.name)
+            if hasattr(v, "__len__") and not isinstance(v, str):
+                v = tuple(v)
+            values[f.name] = v
+    return PostSettings(**values)
+
+
+NO_MATERIAL = MaterialData(brdf="DIFFUSE", color=(0.8, 0.8, 0.8))
+
+
+def _input(node, *names, default=None):
+    for n in names:
+        sock = node.inputs.get(n)
+        if sock is not None:
+            v = sock.default_value
+            return tuple(v) if hasattr(v, "__len__") else float(v)
+    return default
+
+
+def derived_material(mat) -> MaterialData:
+    """A plausible BRDF from the material's nodes, for materials whose ``hdribl.brdf`` was
+    never set: Principled BSDF metallic -> MIRROR, transmission -> GLASS, coat -> PORCELAIN,
+    else DIFFUSE with its base colour; Glossy/Glass/Diffuse BSDF nodes map directly."""
+    tree = mat.node_tree if getattr(mat, "node_tree", None) is not None else None
+    nodes = list(tree.nodes) if tree is not None else []
+    output = next((n for n in nodes if n.type == "OUTPUT_MATERIAL" and n.is_active_output), None)
+    shader = None
+    if output is not None and output.inputs["Surface"].is_linked:
+        shader = output.inputs["Surface"].links[0].from_node
+    if shader is None:
+        shader = next((n for n in nodes if n.type == "BSDF_PRINCIPLED"), None)
+    if shader is None:
+        c = tuple(mat.diffuse_color)[:3]
+        return MaterialData(brdf="DIFFUSE", color=c)
+    color = tuple(_input(shader, "Base Color", "Color", default=(0.8, 0.8, 0.8, 1.0))[:3])
+    ior = float(_input(shader, "IOR", default=1.5))
+    if shader.type == "BSDF_PRINCIPLED":
+        if _input(shader, "Metallic", default=0.0) >= 0.5:
+            return MaterialData("MIRROR", color, ior)
+        if _input(shader, "Transmission Weight", "Transmission", default=0.0) >= 0.5:
+            return MaterialData("GLASS", color, ior)
+        if _input(shader, "Coat Weight", default=0.0) >= 0.5:
+            return MaterialData("PORCELAIN", color, float(_input(shader, "Coat IOR", default=1.5)))
+        return MaterialData("DIFFUSE", color, ior)
+    kind = {"BSDF_GLOSSY": "MIRROR", "BSDF_ANISOTROPIC": "MIRROR", "BSDF_GLASS": "GLASS",
+            "BSDF_REFRACTION": "GLASS", "BSDF_DIFFUSE": "DIFFUSE"}.get(shader.type, "DIFFUSE")
+    return MaterialData(kind, color, ior)
+
+
+def material_data(mat) -> MaterialData:
+    """The material as the engine shades it: ``material.hdribl`` once its BRDF was chosen,
+    else derived from the node tree (so existing scenes render plausibly at once)."""
+    if mat is None or not hasattr(mat, "hdribl"):
+        return NO_MATERIAL
+    m = mat.hdribl
+    if not m.is_property_set("brdf"):
+        return derived_material(mat)
+    values = {}
+    for f in fields(MaterialData):
+        if hasattr(m, f.name):
+            v = getattr(m, f.name)
+            values[f.name] = tuple(float(x) for x in v) if f.name == "color" else v
+    return MaterialData(**values)
+
+
+# --- geometry --------------------------------------------------------------------------------
+
+def mesh_arrays(mesh, key: str, version: int) -> MeshData:
+    """Triangle-corner soup of an evaluated mesh, sorted by material slot."""
+    mesh.calc_loop_triangles()
+    tris = mesh.loop_triangles
+    nt = len(tris)
+    if nt == 0:
+        return MeshData(key, version, np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32), ())
+    loops = np.empty(nt * 3, np.int32)
+    verts = np.empty(nt * 3, np.int32)
+    mat_idx = np.empty(nt, np.int32)
+    tris.foreach_get("loops", loops)
+    tris.foreach_get("vertices", verts)
+    tris.foreach_get("material_index", mat_idx)
+    co = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.vertices.foreach_get("co", co)
+    cn = np.empty(len(mesh.loops) * 3, np.float32)
+    mesh.corner_normals.foreach_get("vector", cn)  # smooth, flat and custom split normals
+    order = np.argsort(mat_idx, kind="stable")
+    corner = (order[:, None] * 3 + np.arange(3)).ravel()
+    pos = co.reshape(-1, 3)[verts[corner]]
+    nor = cn.reshape(-1, 3)[loops[corner]]
+    slots, counts = np.unique(mat_idx[order], return_counts=True)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]) * 3
+    ranges = tuple((int(s), int(a), int(c) * 3) for s, a, c in zip(slots, starts, counts))
+    return MeshData(key, version, np.ascontiguousarray(pos), np.ascontiguousarray(nor), ranges)
+
+
+def _geometry_key(obj) -> str:
+    data = obj.data
+    uid = getattr(data, "session_uid", None) if data is not None else None
+    return f"{obj.name}|{uid}"
+
+
+class SceneBridge:
+    """Extracts FrameData; remembers mesh keys so unchanged meshes are not re-read."""
+
+    def __init__(self):
+        self._versions: dict[str, int] = {}
+        self._dirty: set[str] | None = None  # None = everything is dirty
+        self.extractions = 0
+
+    def tag_updates(self, depsgraph) -> None:
+        """From ``view_update``: mark the objects whose geometry changed."""
+        if self._dirty is None:
+            return
+        for u in depsgraph.updates:
+            if isinstance(u.id, bpy.types.Object) and u.is_updated_geometry:
+                self._dirty.add(u.id.name)
+            elif isinstance(u.id, bpy.types.Mesh):
+                self._dirty = None  # a shared mesh changed: re-read all (rare)
+                return
+
+    def tag_all(self) -> None:
+        self._dirty = None
+
+    def geometry(self, depsgraph, previous: dict[str, MeshData] | None = None):
+        """(meshes by key, instances) of every visible mesh-like object."""
+        meshes: dict[str, MeshData] = {}
+        instances: list[InstanceData] = []
+        previous = previous or {}
+        for inst in depsgraph.object_instances:
+            obj = inst.object
+            if obj.type not in MESH_LIKE:
+                continue
+            if getattr(obj, "is_holdout", False) or getattr(obj, "hide_render", False):
+                continue
+            key = _geometry_key(obj)
+            if key not in meshes:
+                name = obj.original.name if obj.original is not None else obj.name
+                reuse = previous.get(key)
+                if reuse is not None and self._dirty is not None and name not in self._dirty:
+                    meshes[key] = reuse
+                else:
+                    version = self._versions.get(key, -1) + 1
+                    self._versions[key] = version
+                    me = obj.to_mesh()
+                    try:
+                        meshes[key] = mesh_arrays(me, key, version)
+                    finally:
+                        obj.to_mesh_clear()
+                    self.extractions += 1
+            mats = tuple(material_data(slot.material) for slot in obj.material_slots) or (NO_MATERIAL,)
+            instances.append(InstanceData(mesh_key=key, matrix=np.array(inst.matrix_world, dtype=np.float64),
+                                          materials=mats))
+        self._dirty = set()
+        return meshes, instances
+
+    def frame(self, depsgraph, camera: CameraData, previous=None, time: float = 0.0, dt: float = 0.0) -> FrameData:
+        scene = depsgraph.scene
+        meshes, instances = self.geometry(depsgraph, previous)
+        return FrameData(camera=camera, probe=probe_request(scene), post=post_settings(scene),
+                         meshes=meshes, instances=instances, time=time, dt=dt)
+
+
+# --- cameras ---------------------------------------------------------------------------------
+
+def render_size(scene) -> tuple[int, int]:
+    r = scene.render
+    return (max(1, int(r.resolution_x * r.resolution_percentage / 100)),
+            max(1, int(r.resolution_y * r.resolution_percentage / 100)))
+
+
+def render_camera(depsgraph, width: int, height: int) -> CameraData:
+    """The scene camera for a final render: sensor fit, lens shift, ortho and clipping come
+    from Blender's own ``calc_matrix_camera``."""
+    scene = depsgraph.scene
+    cam = scene.camera
+    if cam is None:
+        raise BridgeError("the scene has no active camera")
+    cam = cam.evaluated_get(depsgraph)
+    r = scene.render
+    proj = cam.calc_matrix_camera(depsgraph, x=width, y=height,
+                                  scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y)
+    view = cam.matrix_world.inverted()
+    return CameraData(view=np.array(view, dtype=np.float64), projection=np.array(proj, dtype=np.float64),
+                      width=width, height=height)
+
+
+def viewport_camera(region_data, width: int, height: int) -> CameraData:
+    """The 3D viewport's view (``context.region_data``) as CameraData."""
+    return CameraData(view=np.array(region_data.view_matrix, dtype=np.float64),
+                      projection=np.array(region_data.window_matrix, dtype=np.float64),
+                      width=width, height=height)

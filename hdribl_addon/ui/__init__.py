@@ -1,0 +1,160 @@
+"""Panels of the HDR IBL engine: Render properties (probe, exposure, effects) and Material
+properties (BRDF). Blender's generic panels (output, format, colour management, material
+slots, world surface) are opened to the engine through their COMPAT_ENGINES."""
+from __future__ import annotations
+
+import bpy
+
+from .. import frames
+
+ENGINE = "HDRIBL"
+
+# Built-in panels of other engines that make sense with ours too.
+EXTRA_COMPAT = {
+    "EEVEE_MATERIAL_PT_context_material",
+    "EEVEE_MATERIAL_PT_surface",
+    "EEVEE_WORLD_PT_surface",
+    "MATERIAL_PT_preview",
+}
+EXCLUDE_COMPAT = {"EEVEE_MATERIAL_PT_viewport_settings", "RENDER_PT_gpencil", "RENDER_PT_simplify_greasepencil"}
+
+
+def _compat_panels():
+    for panel in bpy.types.Panel.__subclasses__():
+        engines = getattr(panel, "COMPAT_ENGINES", None)
+        if engines is None or panel.__name__ in EXCLUDE_COMPAT:
+            continue
+        if "BLENDER_RENDER" in engines or panel.__name__ in EXTRA_COMPAT:
+            yield panel
+
+
+class HDRIBLPanel:
+    COMPAT_ENGINES = {ENGINE}
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES
+
+
+class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
+    bl_label = "Light Probe"
+    bl_context = "render"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hdribl
+        layout.prop(s, "probe")
+        if not s.probe:
+            layout.label(text="Empty: the World's Environment Texture, else the default probe", icon="INFO")
+        for name in ("probe_layout", "probe_rotation"):
+            if hasattr(s, name):
+                layout.prop(s, name)
+        col = layout.column()
+        col.prop(s, "storage")
+        col.prop(s, "cube_size")
+        if hasattr(s, "irradiance"):
+            col.prop(s, "irradiance")
+        last = frames.last_frame()
+        info = last.stats.get("probe") if last is not None else None
+        if info:
+            box = layout.box()
+            w, h = info.get("resolution", (0, 0))
+            box.label(text=f"{w} x {h} {info.get('layout', '')}, {info.get('storage', '')} {info.get('cube_size', '')}²")
+            for key, label in (("dynamic_range_stops", "Dynamic range: {:.1f} stops"), ("peak", "Peak: {:.4g}"),
+                               ("clamped_energy", "Clamped energy: {:.3%}"), ("sh_error", "SH9 error: {:.2%}")):
+                if info.get(key) is not None:
+                    box.label(text=label.format(info[key]))
+            for w in info.get("warnings", ()):
+                box.label(text=w, icon="ERROR")
+
+
+class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
+    bl_label = "Exposure and Tone Mapping"
+    bl_context = "render"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hdribl
+        layout.prop(s, "exposure_mode")
+        if s.exposure_mode == "MANUAL":
+            layout.prop(s, "exposure")
+        else:
+            for name in ("key_base", "exposure_min", "exposure_max", "adaptation_speed_up",
+                         "adaptation_speed_down", "use_percentiles", "percentile_low", "percentile_high"):
+                if hasattr(s, name):
+                    layout.prop(s, name)
+        layout.prop(s, "tonemap")
+        last = frames.last_frame()
+        if last is not None and "exposure" in last.stats:
+            import math
+
+            ex = last.stats["exposure"]
+            stops = math.log2(ex) if ex > 0 else float("-inf")
+            layout.label(text=f"Last frame exposure: {stops:+.2f} stops", icon="INFO")
+
+
+class RENDER_PT_hdribl_effects(HDRIBLPanel, bpy.types.Panel):
+    bl_label = "Effects"
+    bl_context = "render"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hdribl
+        layout.prop(s, "use_bloom")
+        if s.use_bloom:
+            col = layout.column()
+            for name in ("bloom_threshold", "bloom_softness", "bloom_intensity", "bloom_levels"):
+                if hasattr(s, name):
+                    col.prop(s, name)
+        layout.prop(s, "use_vignette")
+        if s.use_vignette:
+            col = layout.column()
+            for name in ("vignette_strength", "vignette_radius", "vignette_softness"):
+                if hasattr(s, name):
+                    col.prop(s, name)
+
+
+class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
+    bl_label = "HDR IBL"
+    bl_context = "material"
+
+    @classmethod
+    def poll(cls, context):
+        return super().poll(context) and context.material is not None
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        m = context.material.hdribl
+        layout.prop(m, "brdf")
+        layout.prop(m, "color")
+        if m.brdf in {"GLASS", "PORCELAIN"}:
+            layout.prop(m, "ior")
+        if hasattr(m, "use_exact_fresnel") and m.brdf == "GLASS":
+            layout.prop(m, "use_exact_fresnel")
+
+
+classes = (RENDER_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_effects, MATERIAL_PT_hdribl)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+    for panel in _compat_panels():
+        panel.COMPAT_ENGINES.add(ENGINE)
+
+
+def unregister():
+    for panel in _compat_panels():
+        panel.COMPAT_ENGINES.discard(ENGINE)
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)

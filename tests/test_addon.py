@@ -1,0 +1,76 @@
+"""Registration and packaging: the add-on registers cleanly and the extension builds,
+validates, installs from its zip and enables (Blender's own extension tool)."""
+from __future__ import annotations
+
+import glob
+import os
+import subprocess
+import sys
+
+import bpy
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BLENDER_EXT = os.path.join(bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")
+
+
+def _snapshot():
+    types = {name for name in dir(bpy.types) if "hdribl" in name.lower() or "HDRIBL" in name}
+    props = {(t, p) for t in ("Scene", "Material") for p in ("hdribl",) if hasattr(getattr(bpy.types, t), p)}
+    compat = {p.__name__ for p in bpy.types.Panel.__subclasses__()
+              if "HDRIBL" in getattr(p, "COMPAT_ENGINES", ()) and not p.__module__.startswith("hdribl_addon")}
+    return types, props, compat
+
+
+def test_register_unregister_leaves_nothing(addon):
+    addon.unregister()
+    clean = _snapshot()
+    assert clean == (set(), set(), set()), clean
+    registered = None
+    for _ in range(20):
+        addon.register()
+        now = _snapshot()
+        registered = registered or now
+        assert now == registered
+        assert "HDRIBL" in {getattr(c, "bl_idname", "") for c in bpy.types.RenderEngine.__subclasses__()}
+        addon.unregister()
+        assert _snapshot() == clean
+    addon.register()  # leave it as the session fixture made it
+    assert len(registered[2]) > 50  # Blender's generic panels opened to the engine
+
+
+def _ext(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, BLENDER_EXT, *args], cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def test_extension_validates_builds_and_installs(tmp_path):
+    r = _ext("validate", ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+    r = _ext("build", "--source-dir", ROOT, "--output-dir", str(tmp_path))
+    assert r.returncode == 0, r.stdout + r.stderr
+    (zip_path,) = glob.glob(str(tmp_path / "hdribl-*.zip"))
+    r = _ext("validate", zip_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    import zipfile
+
+    names = zipfile.ZipFile(zip_path).namelist()
+    assert "blender_manifest.toml" in names and "__init__.py" in names
+    assert "hdribl_addon/engine.py" in names and any(n.startswith("hdribl_addon/shaders/") for n in names)
+    assert not any(n.startswith(("tests/", ".venv/", ".git/", "scripts/")) or "__pycache__" in n for n in names)
+    # install + enable in a fresh Blender process with its own user folders
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
+    script = f"""
+import bpy, sys
+repo = bpy.context.preferences.extensions.repos.new(name="hdribl_test", module="hdribl_test",
+    custom_directory={str(tmp_path / 'repo')!r}, source='USER')
+bpy.ops.extensions.package_install_files(filepath={zip_path!r}, repo=repo.module, enable_on_install=True)
+import addon_utils
+ok = "bl_ext.hdribl_test.hdribl" in {{m.__name__ for m in addon_utils.modules()}} and \\
+     addon_utils.check("bl_ext.hdribl_test.hdribl")[1]
+engines = {{getattr(c, "bl_idname", "") for c in bpy.types.RenderEngine.__subclasses__()}}
+print("ENABLED", ok, "HDRIBL" in engines, hasattr(bpy.types.Scene, "hdribl"))
+sys.exit(0 if ok and "HDRIBL" in engines else 3)
+"""
+    r = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "ENABLED True True True" in r.stdout

@@ -1,0 +1,111 @@
+"""The registered HDRIBL engine end to end through bpy.ops.render.render: the World's
+Environment Texture as probe, Blender's camera, the HDR and Combined passes, bad probes."""
+from __future__ import annotations
+
+import math
+import os
+
+import bpy
+import numpy as np
+import pytest
+
+from hdribl_addon.core import cubemap, probe_io
+
+W, H = 160, 100
+
+
+def _scene(hdri, mirror_sphere=True, rotation_z=0.0):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location = (0.0, -4.0, 0.0)
+    cam.rotation_euler = (math.pi / 2, 0.0, 0.0)
+    scene.camera = cam
+    if mirror_sphere:
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=128, ring_count=64, radius=1.0)
+        bpy.ops.object.shade_smooth()
+        mat = bpy.data.materials.new("Mirror")
+        mat.hdribl.brdf = "MIRROR"
+        bpy.context.object.data.materials.append(mat)
+    world = bpy.data.worlds.new("World")
+    if world.node_tree is None:  # Blender 5.0 worlds come with nodes; older ones needed use_nodes
+        world.use_nodes = True
+    nt = world.node_tree
+    env = nt.nodes.new("ShaderNodeTexEnvironment")
+    env.image = bpy.data.images.load(hdri)
+    nt.links.new(env.outputs["Color"], nt.nodes["Background"].inputs["Color"])
+    if rotation_z:
+        mapping = nt.nodes.new("ShaderNodeMapping")
+        coord = nt.nodes.new("ShaderNodeTexCoord")
+        mapping.inputs["Rotation"].default_value[2] = rotation_z
+        nt.links.new(coord.outputs["Generated"], mapping.inputs["Vector"])
+        nt.links.new(mapping.outputs["Vector"], env.inputs["Vector"])
+    scene.world = world
+    scene.render.engine = "HDRIBL"
+    scene.render.resolution_x, scene.render.resolution_y = W, H
+    scene.render.resolution_percentage = 100
+    s = scene.hdribl
+    s.exposure_mode, s.exposure, s.tonemap = "MANUAL", 0.0, "NONE"
+    s.use_bloom = s.use_vignette = False
+    s.cube_size = 1024
+    return scene
+
+
+def _render(scene):
+    from hdribl_addon import frames
+
+    frames.capture_images(True)
+    n = frames.frame_count()
+    bpy.ops.render.render()
+    assert frames.frame_count() == n + 1
+    return frames.last_frame()
+
+
+def _rel(a, b):
+    return np.abs(a - b).sum(-1) / np.maximum(np.abs(b).sum(-1), 1e-6)
+
+
+@pytest.mark.parametrize("rotation", [0.0, 1.1])
+def test_world_probe_background_and_mirror(addon, bundled_hdris, rotation):
+    from hdribl_addon import scene as bridge
+
+    hdri = [p for p in bundled_hdris if "sunrise" in p][0]
+    scene = _scene(hdri, rotation_z=rotation)
+    res = _render(scene)
+    assert res.stats["probe"]["path"] == os.path.normpath(hdri)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    cam = bridge.render_camera(depsgraph, W, H)
+    d = cam.ray_directions()
+    img = probe_io.load_probe(hdri).pixels
+    o = cam.position
+    b = d @ o
+    disc = b * b - (o @ o - 1.0)
+    hit = disc > 0
+    t = -b - np.sqrt(np.where(hit, disc, 0.0))
+    n = o + t[..., None] * d
+    r = d - 2.0 * (d * n).sum(-1, keepdims=True) * n
+    # Blender's Mapping node rotates the lookup vector: L(Rz(angle) d)
+    ref = cubemap.sample_equirect(img, cubemap.rotate_z(np.where(hit[..., None], r, d), rotation))
+    err = _rel(res.hdr[..., :3].astype(np.float64), ref)
+    edge = np.abs(np.sqrt(np.where(disc > 0, disc, 0)) ) < 0.35  # near the silhouette
+    bg = ~hit & (disc < -0.05)
+    inner = hit & ~edge
+    assert np.median(err[bg]) < 0.005, np.median(err[bg])
+    assert np.median(err[inner]) < 0.025, np.median(err[inner])
+    assert np.array_equal(res.display, res.hdr)  # NONE, 0 stops, no effects: Combined == HDR
+
+
+def test_missing_probe_reports_error_and_writes_nothing(addon, bundled_hdris, tmp_path):
+    from hdribl_addon import frames
+
+    scene = _scene(bundled_hdris[0])
+    scene.hdribl.probe = str(tmp_path / "nope.exr")
+    n = frames.frame_count()
+    bpy.ops.render.render()
+    assert frames.frame_count() == n
+    bad = tmp_path / "bad.hdr"
+    bad.write_bytes(b"#?RADIANCE\nthis is not an image")
+    scene.hdribl.probe = str(bad)
+    bpy.ops.render.render()
+    assert frames.frame_count() == n
