@@ -28,13 +28,26 @@ def _finite(a: np.ndarray) -> tuple[np.ndarray, int]:
     return a, n
 
 
+_FINAL_PIPELINE = []
+
+
+def final_pipeline():
+    """One pipeline for all final renders of the process. Its GPU objects (targets, meshes,
+    probes) are created and freed only inside render(), where a GPU context is active: an
+    engine instance that owned them would free them outside any context when Blender deletes
+    it after the render, which crashes later renders."""
+    if not _FINAL_PIPELINE:
+        from .gpu.pipeline import Pipeline
+
+        _FINAL_PIPELINE.append(Pipeline())
+    return _FINAL_PIPELINE[0]
+
+
 class FinalRender:
     """State of one engine instance's final renders (an animation reuses it per frame)."""
 
     def __init__(self):
-        from .gpu.pipeline import Pipeline
-
-        self.pipeline = Pipeline()
+        self.pipeline = final_pipeline()
         self.bridge = bridge.SceneBridge()
         self.last_time = None
 
@@ -64,23 +77,25 @@ def render_final(engine, depsgraph) -> None:
         traceback.print_exc()
         engine.report({"ERROR"}, f"HDR IBL internal error: {type(exc).__name__}: {exc}")
         return
-    h, w = result.display.shape[:2]
-    display, bad = _finite(result.display)
-    hdr, bad_hdr = _finite(result.hdr)
+    x0, y0, x1, y1 = bridge.border_rect(depsgraph.scene)
+    display, bad = _finite(result.display[y0:y1, x0:x1])
+    hdr, bad_hdr = _finite(result.hdr[y0:y1, x0:x1])
+    result.display, result.hdr = display, hdr
+    h, w = display.shape[:2]
     if bad or bad_hdr:
         engine.report({"WARNING"}, f"HDR IBL: {bad + bad_hdr} non-finite values replaced by 0")
     result.stats["nonfinite_replaced"] = bad + bad_hdr
     engine.add_pass(HDR_PASS, 4, "RGBA")
-    rr = engine.begin_result(0, 0, w, h)
+    rr = engine.begin_result(0, 0, w, h)  # result coordinates start at the border's corner
     layer = rr.layers[0]
-    layer.passes["Combined"].rect.foreach_set(display.ravel())
+    layer.passes["Combined"].rect.foreach_set(np.ascontiguousarray(display).ravel())
     hdr_pass = layer.passes.get(HDR_PASS) if hasattr(layer.passes, "get") else None
     if hdr_pass is None:
         for p in layer.passes:
             if p.name == HDR_PASS:
                 hdr_pass = p
     if hdr_pass is not None:
-        hdr_pass.rect.foreach_set(hdr.ravel())
+        hdr_pass.rect.foreach_set(np.ascontiguousarray(hdr).ravel())
     engine.end_result(rr)
     if not frames.capturing():
         result.hdr = result.display = None

@@ -107,6 +107,136 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         update=_tag_redraw,
     )
     # --- post (HDR pipeline) settings are added below this line ------------------------------
+    key_base: FloatProperty(
+        name="Key Base",
+        description="Base of the automatic key, eq. (3): the report uses 1.2, Reinhard's photographic operator 0.18 (middle grey)",
+        default=1.2,
+        min=0.001,
+        soft_max=4.0,
+        update=_tag_redraw,
+    )
+    exposure_min: FloatProperty(
+        name="Minimum Exposure",
+        description="Lowest automatic exposure, in stops",
+        default=-10.0,
+        soft_min=-20.0,
+        soft_max=20.0,
+        update=_tag_redraw,
+    )
+    exposure_max: FloatProperty(
+        name="Maximum Exposure",
+        description="Highest automatic exposure, in stops (what a black frame gets)",
+        default=10.0,
+        soft_min=-20.0,
+        soft_max=20.0,
+        update=_tag_redraw,
+    )
+    use_adaptation: BoolProperty(
+        name="Adaptation",
+        description="Let the automatic exposure follow the frame over time (eq. 5 and 6) instead of jumping to it",
+        default=True,
+        update=_tag_redraw,
+    )
+    adapt_speed_up: FloatProperty(
+        name="Speed Up",
+        description="Adaptation rate (1/s) while the exposure rises (the scene got darker); 4.56 is the report's 0.1 per frame at 30 fps",
+        default=4.56,
+        min=0.0,
+        soft_max=30.0,
+        update=_tag_redraw,
+    )
+    adapt_speed_down: FloatProperty(
+        name="Speed Down",
+        description="Adaptation rate (1/s) while the exposure falls (the scene got brighter)",
+        default=4.56,
+        min=0.0,
+        soft_max=30.0,
+        update=_tag_redraw,
+    )
+    adapt_delay: FloatProperty(
+        name="Delay",
+        description="Age in seconds of the base exposure that the target is averaged with (eq. 5: half a second)",
+        default=0.5,
+        min=0.0,
+        soft_max=2.0,
+        subtype="TIME_ABSOLUTE",
+        update=_tag_redraw,
+    )
+    bloom_threshold: FloatProperty(
+        name="Threshold",
+        description="Bright-pass threshold as a multiple of the frame's log-average luminance",
+        default=4.0,
+        min=0.0,
+        soft_max=50.0,
+        update=_tag_redraw,
+    )
+    bloom_softness: FloatProperty(
+        name="Softness",
+        description="Width of the soft knee around the threshold, as a fraction of the threshold",
+        default=0.5,
+        min=0.0,
+        max=1.0,
+        subtype="FACTOR",
+        update=_tag_redraw,
+    )
+    bloom_intensity: FloatProperty(
+        name="Intensity",
+        description="Weight of the bloom added to the image",
+        default=0.2,
+        min=0.0,
+        soft_max=2.0,
+        update=_tag_redraw,
+    )
+    bloom_levels: IntProperty(
+        name="Levels",
+        description="Number of mip levels the bloom is blurred on (level k is 1/2^k of the frame)",
+        default=5,
+        min=1,
+        max=6,
+        update=_tag_redraw,
+    )
+    bloom_falloff: FloatProperty(
+        name="Falloff",
+        description="Weight ratio of each level to the one above it (1 = equal weights, below 1 = tighter glow)",
+        default=1.0,
+        min=0.0,
+        soft_max=2.0,
+        update=_tag_redraw,
+    )
+    bloom_taps: IntProperty(
+        name="Taps",
+        description="Taps of the binomial (Pascal's triangle) blur per direction; odd",
+        default=9,
+        min=3,
+        max=13,
+        step=2,
+        update=_tag_redraw,
+    )
+    vignette_strength: FloatProperty(
+        name="Strength",
+        description="How much the corners are darkened (1 = black)",
+        default=0.5,
+        min=0.0,
+        max=1.0,
+        subtype="FACTOR",
+        update=_tag_redraw,
+    )
+    vignette_radius: FloatProperty(
+        name="Radius",
+        description="Distance from the centre where the darkening starts (1 = a corner)",
+        default=0.6,
+        min=0.0,
+        max=1.5,
+        update=_tag_redraw,
+    )
+    vignette_softness: FloatProperty(
+        name="Softness",
+        description="Width of the transition from clear to dark, in the same units as the radius",
+        default=0.4,
+        min=0.0,
+        max=1.5,
+        update=_tag_redraw,
+    )
 
 
 class HDRIBL_MaterialSettings(bpy.types.PropertyGroup):
@@ -133,6 +263,12 @@ class HDRIBL_MaterialSettings(bpy.types.PropertyGroup):
         default=1.5,
         min=1.0,
         soft_max=3.0,
+        update=_tag_redraw,
+    )
+    use_exact_fresnel: BoolProperty(
+        name="Exact Fresnel",
+        description="Use the exact dielectric Fresnel equations instead of Schlick's approximation (glass and porcelain; differs mostly at grazing angles)",
+        default=False,
         update=_tag_redraw,
     )
 

@@ -5,6 +5,7 @@ viewport can skip re-extracting meshes that did not change (it counts extraction
 """
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import fields
 
@@ -257,6 +258,20 @@ def render_size(scene) -> tuple[int, int]:
     r = scene.render
     return (max(1, int(r.resolution_x * r.resolution_percentage / 100)),
             max(1, int(r.resolution_y * r.resolution_percentage / 100)))
+
+
+def border_rect(scene) -> tuple[int, int, int, int]:
+    """Pixel rectangle (x0, y0, x1, y1), origin bottom-left, that the render result covers:
+    the render border when enabled (Blender truncates both edges to whole pixels), else the
+    whole frame. The result's own coordinates start at (x0, y0)."""
+    w, h = render_size(scene)
+    r = scene.render
+    if not r.use_border:
+        return 0, 0, w, h
+    x0, x1 = int(math.floor(r.border_min_x * w)), int(math.floor(r.border_max_x * w))
+    y0, y1 = int(math.floor(r.border_min_y * h)), int(math.floor(r.border_max_y * h))
+    x0, y0 = min(max(x0, 0), w - 1), min(max(y0, 0), h - 1)
+    return x0, y0, min(max(x1, x0 + 1), w), min(max(y1, y0 + 1), h)
 
 
 def render_camera(depsgraph, width: int, height: int) -> CameraData:

@@ -18,6 +18,12 @@ if ROOT not in sys.path:
 
 import bpy  # noqa: E402  (bpy must come after the path set-up)
 
+# The probe disk cache (core/probe_store.py) goes to a throw-away folder, never ~/.cache.
+if "HDRIBL_CACHE_DIR" not in os.environ:
+    import tempfile
+
+    os.environ["HDRIBL_CACHE_DIR"] = tempfile.mkdtemp(prefix="hdribl_cache_")
+
 
 class _Job:
     fn = None

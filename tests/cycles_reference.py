@@ -222,8 +222,12 @@ def _sphere_material(kind: str):
         bsdf.distribution = "GGX"
     elif kind == "DIFFUSE":
         bsdf = nt.nodes.new("ShaderNodeBsdfDiffuse")     # Lambert at roughness 0
+    elif kind == "GLASS":
+        bsdf = nt.nodes.new("ShaderNodeBsdfGlass")       # smooth dielectric, exact Fresnel
+        bsdf.distribution = "SHARP" if "SHARP" in {i.identifier for i in bsdf.bl_rna.properties["distribution"].enum_items} else "GGX"
+        bsdf.inputs["IOR"].default_value = 1.5
     else:
-        raise ValueError(f"material must be 'MIRROR' or 'DIFFUSE', not {kind!r}")
+        raise ValueError(f"material must be 'MIRROR', 'DIFFUSE' or 'GLASS', not {kind!r}")
     bsdf.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
     bsdf.inputs["Roughness"].default_value = 0.0
     nt.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])

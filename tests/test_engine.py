@@ -102,10 +102,12 @@ def test_missing_probe_reports_error_and_writes_nothing(addon, bundled_hdris, tm
     scene = _scene(bundled_hdris[0])
     scene.hdribl.probe = str(tmp_path / "nope.exr")
     n = frames.frame_count()
-    bpy.ops.render.render()
+    with pytest.raises(RuntimeError, match="probe file not found"):
+        bpy.ops.render.render()  # the engine's report({'ERROR'}) reaches the caller
     assert frames.frame_count() == n
     bad = tmp_path / "bad.hdr"
     bad.write_bytes(b"#?RADIANCE\nthis is not an image")
     scene.hdribl.probe = str(bad)
-    bpy.ops.render.render()
+    with pytest.raises(RuntimeError, match="HDR IBL"):
+        bpy.ops.render.render()
     assert frames.frame_count() == n

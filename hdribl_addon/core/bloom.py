@@ -10,8 +10,11 @@ blur per level, per-level weights. fp64 reference of gpu/post_bloom.py.
   blurred level above (a Gaussian pyramid). Odd sizes clamp to the edge (ceil(n / 2) texels).
 * Blur: 1-D binomial weights C(n, i) / 2^n (Pascal's triangle row n = taps - 1, variance n/4),
   horizontal then vertical, edge-clamped: exactly the 2-D kernel outer(w, w).
-* Combine: bloom = intensity * sum_k w_k * bilinear(B_k) at each full-res pixel centre,
-  w_k ~ falloff^(k-1), sum w_k = 1 (a constant frame stays constant).
+* Combine on the way back up (Jimenez 2014's upsample chain): U_n = w_n B_n,
+  U_k = w_k B_k + bilinear(U_{k+1}) at level k's resolution, bloom = intensity * bilinear(U_1)
+  at each full-res pixel centre; w_k ~ falloff^(k-1), sum w_k = 1 (a constant frame stays
+  constant). One bilinear fetch per pixel at full resolution instead of one per level (the
+  nested bilinear steps add a little tent blur to the coarse levels).
 """
 from __future__ import annotations
 
@@ -167,9 +170,18 @@ def bloom_reference(hdr, lw_ref: float, exposure: float, settings, return_levels
     bright = bright_pass(hdr, settings.bloom_threshold * lw_ref, settings.bloom_softness)
     lv1 = np.minimum(downsample_karis(bright, exposure), 65504.0)  # FP16 range of the levels
     levels = chain(lv1, int(settings.bloom_levels), int(settings.bloom_taps))
-    wts = level_weights(len(levels), settings.bloom_falloff) * float(settings.bloom_intensity)
-    out = sum(wk * upsample_bilinear(b, k + 1, w, h) for k, (wk, b) in enumerate(zip(wts, levels)))
+    u1 = combine_levels(levels, level_weights(len(levels), settings.bloom_falloff))
+    out = float(settings.bloom_intensity) * upsample_bilinear(u1, 1, w, h)
     return (out, levels) if return_levels else out
+
+
+def combine_levels(levels, weights) -> np.ndarray:
+    """U_1 of the upsample chain: U_n = w_n B_n, U_k = w_k B_k + bilinear(U_{k+1})."""
+    u = weights[-1] * np.asarray(levels[-1], np.float64)
+    for k in range(len(levels) - 2, -1, -1):
+        b = np.asarray(levels[k], np.float64)
+        u = weights[k] * b + upsample_bilinear(u, 1, b.shape[1], b.shape[0])
+    return u
 
 
 def gaussian_fit_error(response) -> tuple[float, float]:

@@ -50,24 +50,36 @@ def reduce_latlong(img: np.ndarray, oh: int, ow: int) -> np.ndarray:
 
 
 def brute_force(img: np.ndarray, normals: np.ndarray, chunk: int = 256) -> np.ndarray:
-    """Exact E(n) (..., c) of the latlong ``img`` for unit normals (..., 3) (fp64 sum)."""
+    """E(n) (..., c) of the latlong ``img`` for unit normals (..., 3) (fp64 sum over texels).
+
+    Quadrature: the texel-centre sum Σ L_i max(0, n·ω_i) dω_i, divided by the same sum for
+    L = 1 and multiplied by its exact value π (a ratio estimator: the white furnace is exact
+    for any image size, and the error of the cosine's discretisation mostly cancels). Images
+    smaller than 64 x 128 are first refined by texel replication (box texels stay boxes)."""
     img = np.asarray(img, dtype=np.float64)
     h, w, c = img.shape
+    if h < 64 or w < 128:
+        ry, rx = -(-64 // h), -(-128 // w)
+        img = np.repeat(np.repeat(img, ry, axis=0), rx, axis=1)
+        h, w = img.shape[:2]
     dirs = cubemap.equirect_texel_dirs(h, w).reshape(-1, 3)
-    Lw = (img * cubemap.equirect_solid_angles(h, w)[:, :, None]).reshape(-1, c)
+    sa = np.broadcast_to(cubemap.equirect_solid_angles(h, w), (h, w)).reshape(-1, 1)
+    Lw = np.concatenate([img.reshape(-1, c) * sa, sa], axis=1)
     nn = np.asarray(normals, dtype=np.float64)
     flat = nn.reshape(-1, 3)
     out = np.empty((len(flat), c))
     for i in range(0, len(flat), chunk):
         cos = np.maximum(flat[i:i + chunk] @ dirs.T, 0.0)
-        out[i:i + chunk] = cos @ Lw
+        s = cos @ Lw
+        out[i:i + chunk] = s[:, :c] * (np.pi / s[:, c:])
     return out.reshape(nn.shape[:-1] + (c,))
 
 
-def convolution_cube(img: np.ndarray, m: int = IRRADIANCE_CUBE_SIZE) -> np.ndarray:
-    """The report's diffuse map: E at every texel centre of an m x m x 6 cube, (6, m, m, 3)."""
+def convolution_cube(img: np.ndarray, m: int = IRRADIANCE_CUBE_SIZE, rotation: float = 0.0) -> np.ndarray:
+    """The report's diffuse map: E at every texel centre of an m x m x 6 cube, (6, m, m, 3),
+    of the probe rotated as the radiance cube is (texel d holds E(Rz(rotation) d))."""
     small = reduce_latlong(img, *CONVOLUTION_SOURCE)
-    return brute_force(small, cubemap.cube_texel_dirs(m))
+    return brute_force(small, cubemap.rotate_z(cubemap.cube_texel_dirs(m), rotation))
 
 
 def error_normals(count: int = 1024, seed: int = 7) -> np.ndarray:
@@ -83,11 +95,14 @@ def relative_error(e: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return np.abs(e - ref).sum(-1) / den
 
 
-def sh9(img: np.ndarray) -> dict:
+def sh9(img: np.ndarray, rotation: float = 0.0) -> dict:
     """SH9 of a latlong: radiance coefficients, deringing window, and the coefficient table
-    the shader reads (9 x vec3, Â_l · window_l · L_lm)."""
+    the shader reads (9 x vec3, Â_l · window_l · L_lm), for the probe rotated as the radiance
+    cube is (E(Rz(rotation) n); the window does not depend on the rotation)."""
     L = sh.project_equirect(img)
     window, cutoff = sh.deringing_window(L)
+    if rotation:
+        L = sh.rotation_z(rotation) @ L
     return {
         "L": L,
         "window": window,
@@ -97,18 +112,30 @@ def sh9(img: np.ndarray) -> dict:
     }
 
 
-def error_report(img: np.ndarray, sh_data: dict | None = None, cube: np.ndarray | None = None) -> dict:
-    """Mean and max relative error of SH9 (windowed and raw) and of the convolution cube (if
-    given) against the fp64 brute-force convolution at :func:`error_normals`."""
-    n = error_normals()
-    ref = brute_force(reduce_latlong(img, *REFERENCE_SOURCE), n)
-    sh_data = sh_data or sh9(img)
+def error_report(img: np.ndarray, sh_data: dict | None = None, cube: np.ndarray | None = None,
+                 count: int = 1024, reference: tuple[int, int] = REFERENCE_SOURCE,
+                 rotation: float = 0.0) -> dict:
+    """Error of SH9 (windowed and raw) and of the convolution cube (if given) against the
+    fp64 brute-force convolution at ``count`` :func:`error_normals` (``rotation``: the one
+    the SH data and cube were made with):
+    'mean' / 'max' of the per-normal relative error, and 'mean_of_mean' / 'max_of_mean', the
+    error relative to the mean irradiance over all normals (the error as a fraction of the
+    probe's typical light; per-normal errors blow up on the dark side of a sun)."""
+    n = error_normals(count)
+    ref = brute_force(reduce_latlong(img, *reference), cubemap.rotate_z(n, rotation))
+    mean_e = max(float(ref.sum(-1).mean()), 1e-30)
+    sh_data = sh_data or sh9(img, rotation)
     y = sh.basis(n)
     out = {}
     for key, coeffs in (("sh9_windowed", sh_data["coeffs"]), ("sh9_raw", sh_data["coeffs_raw"])):
-        err = relative_error(y @ coeffs, ref)
-        out[key] = {"mean": float(err.mean()), "max": float(err.max())}
+        out[key] = _errors(y @ coeffs, ref, mean_e)
     if cube is not None:
-        err = relative_error(cubemap.sample_cube(cube, n), ref)
-        out["convolution"] = {"mean": float(err.mean()), "max": float(err.max())}
+        out["convolution"] = _errors(cubemap.sample_cube(cube, n), ref, mean_e)
     return out
+
+
+def _errors(e: np.ndarray, ref: np.ndarray, mean_e: float) -> dict:
+    rel = relative_error(e, ref)
+    of_mean = np.abs(e - ref).sum(-1) / mean_e
+    return {"mean": float(rel.mean()), "max": float(rel.max()),
+            "mean_of_mean": float(of_mean.mean()), "max_of_mean": float(of_mean.max())}

@@ -1,6 +1,15 @@
 """Reading light probes with OpenImageIO and turning them into latitude-longitude radiance.
 
-Errors are :class:`ProbeError` with a one-line message meant for users.
+Every layout (core/layouts.py) becomes one latlong in Blender's Environment Texture mapping
+(core/cubemap.py), which the GPU turns into the cube. Files: anything OpenImageIO reads —
+.hdr (RGBE), .exr (half/float, any channel names: R/G/B, <layer>.R/G/B, Y, or the first
+three), .pfm, float .tif; 8/16-bit images (PNG, JPEG, integer TIFF) are accepted with a
+warning as sRGB-encoded LDR and decoded to linear.
+
+Hard cases: NaN, Inf and negative channels become 0 and are counted (``ProbeImage.bad``);
+latlongs wider than the cube needs are box-reduced while they are read, a strip of scanlines
+at a time, so a 16384 x 8192 probe never sits in memory as float (nor goes to the GPU: its
+upload alone would be 2 GiB). Errors are :class:`ProbeError` with a one-line message.
 """
 from __future__ import annotations
 
@@ -9,7 +18,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import cubemap, layouts, rgbe
 from .oiio import oiio
+
+LAYOUT_CHOICES = ("AUTO",) + layouts.LAYOUTS
+# Widest latlong uploaded: 8 latlong texels per cube texel along the equator is more than the
+# cube can use (a face's centre texel spans 2/n rad, a latlong texel 2π/w); never above 8192
+# (8192 x 4096 RGBA32F = 512 MiB).
+MAX_LATLONG_WIDTH = 8192
+STRIP_ROWS = 256  # input scanlines per read when reducing while reading
 
 
 class ProbeError(Exception):
@@ -24,42 +41,269 @@ class ProbeImage:
     path: str
     layout: str = "LATLONG"
     source_size: tuple[int, int] = (0, 0)  # (width, height) of the file
-    sanitized: int = 0  # texels that were NaN, Inf or negative and were set to 0
+    sanitized: int = 0  # texels that had a NaN, Inf or negative channel (set to 0)
     warnings: list[str] = field(default_factory=list)
+    bad: dict = field(default_factory=dict)  # channel counts: {'nan': .., 'inf': .., 'negative': ..}
+    stats: dict = field(default_factory=dict)  # see probe_stats()
+    key: str = ""  # content hash + settings (core/probe_store.py); "" if not cached
 
 
-def read_image(path: str) -> np.ndarray:
-    """Read an image file as float32 (h, w, 3) with OpenImageIO, rows top-first."""
-    if not path or not os.path.isfile(path):
-        raise ProbeError(f"probe file not found: {path!r}")
-    OIIO = oiio()
-    buf = OIIO.ImageBuf(path)
-    if buf.has_error:
-        raise ProbeError(f"cannot read probe {os.path.basename(path)!r}: {buf.geterror().strip().splitlines()[0] if buf.geterror().strip() else 'unknown error'}")
-    spec = buf.spec()
-    px = buf.get_pixels(OIIO.FLOAT)
-    if buf.has_error or px is None or getattr(px, "size", 0) == 0:
-        raise ProbeError(f"cannot read probe {os.path.basename(path)!r}: {buf.geterror().strip() or 'no pixels'}")
-    px = np.asarray(px, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
-    if spec.nchannels >= 3:
-        rgb = px[..., :3]
-    else:
-        rgb = np.repeat(px[..., :1], 3, axis=-1)
-    return np.ascontiguousarray(rgb)
+def _name(path: str) -> str:
+    return os.path.basename(path) or path
 
 
-def sanitize(rgb: np.ndarray) -> tuple[np.ndarray, int]:
-    """Replace NaN, Inf and negative texels' channels by 0. Returns (clean, count of texels)."""
-    bad = ~np.isfinite(rgb) | (rgb < 0.0)
+def _first_line(msg: str, default: str) -> str:
+    msg = (msg or "").strip()
+    return msg.splitlines()[0] if msg else default
+
+
+def _rgb_channels(spec) -> list[int]:
+    """Indices of R, G, B (or Y / the first channel, repeated) among the file's channels."""
+    names = [str(n) for n in spec.channelnames]
+    short = [n.rsplit(".", 1)[-1].upper() for n in names]
+    for want in (("R", "G", "B"), ("X", "Y", "Z")):
+        if all(w in short for w in want):
+            return [short.index(w) for w in want]
+    if "Y" in short:
+        return [short.index("Y")] * 3
+    if len(names) >= 3:
+        return [0, 1, 2]
+    return [0, 0, 0]
+
+
+def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    """IEC 61966-2-1 sRGB decoding."""
+    return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.0) + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
+def sanitize(rgb: np.ndarray, counts: dict | None = None) -> tuple[np.ndarray, int]:
+    """Replace NaN, Inf and negative channels by 0. Returns (clean, count of texels); adds the
+    channel counts per kind to ``counts`` if given."""
+    if ((rgb >= 0.0) & (rgb < np.inf)).all():  # fast path: False for NaN, Inf and < 0
+        return rgb, 0
+    nan = np.isnan(rgb)
+    inf = np.isinf(rgb)
+    neg = rgb < 0.0  # False for NaN
+    bad = nan | inf | neg
     count = int(np.count_nonzero(bad.any(axis=-1)))
+    if counts is not None:
+        counts["nan"] = counts.get("nan", 0) + int(nan.sum())
+        counts["inf"] = counts.get("inf", 0) + int(inf.sum())
+        counts["negative"] = counts.get("negative", 0) + int((neg & ~inf).sum())
     if count:
         rgb = np.where(bad, np.float32(0.0), rgb).astype(np.float32)
     return rgb, count
 
 
-def load_probe(path: str) -> ProbeImage:
-    """Load a latitude-longitude probe file."""
-    rgb = read_image(path)
-    h, w = rgb.shape[:2]
-    rgb, bad = sanitize(rgb)
-    return ProbeImage(pixels=rgb, path=os.path.abspath(path), source_size=(w, h), sanitized=bad)
+class _Reader:
+    """An open image: its spec, and reading all of it or a strip of scanlines."""
+
+    def __init__(self, path: str):
+        if not path or not os.path.isfile(path):
+            raise ProbeError(f"probe file not found: {path!r}")
+        OIIO = oiio()
+        self.OIIO = OIIO
+        self.path = path
+        self.inp = OIIO.ImageInput.open(path)
+        if self.inp is None:
+            raise ProbeError(f"cannot read probe {_name(path)!r}: {_first_line(OIIO.geterror(), 'not an image')}")
+        spec = self.inp.spec()
+        self.width, self.height, self.nch = spec.width, spec.height, spec.nchannels
+        if self.width < 1 or self.height < 1 or self.nch < 1:
+            self.close()
+            raise ProbeError(f"cannot read probe {_name(path)!r}: empty image")
+        self.channels = _rgb_channels(spec)
+        base = spec.format.basetype
+        self.ldr = base not in (OIIO.BASETYPE.HALF, OIIO.BASETYPE.FLOAT, OIIO.BASETYPE.DOUBLE)
+        cs = str(spec.getattribute("oiio:ColorSpace") or "").lower()
+        self.srgb = self.ldr and ("lin" not in cs)
+
+    def close(self):
+        if self.inp is not None:
+            self.inp.close()
+            self.inp = None
+
+    def _check(self, px, what):
+        if px is None or self.inp.has_error or getattr(px, "size", 0) == 0:
+            msg = _first_line(self.inp.geterror() if self.inp is not None else "", "no pixels")
+            raise ProbeError(f"cannot read probe {_name(self.path)!r} ({what}): {msg}")
+        return px
+
+    def rows(self, y0: int, y1: int) -> np.ndarray:
+        px = self.inp.read_scanlines(0, 0, y0, y1, 0, 0, self.nch, self.OIIO.FLOAT)
+        px = self._check(px, f"rows {y0}-{y1}")
+        px = np.asarray(px, np.float32).reshape(y1 - y0, self.width, self.nch)
+        return self._rgb(px)
+
+    def all(self) -> np.ndarray:
+        px = self._check(self.inp.read_image(0, 0, 0, self.nch, self.OIIO.FLOAT), "pixels")
+        return self._rgb(np.asarray(px, np.float32).reshape(self.height, self.width, self.nch))
+
+    def _rgb(self, px: np.ndarray) -> np.ndarray:
+        if self.nch == 3 and self.channels == [0, 1, 2]:
+            rgb = np.ascontiguousarray(px, dtype=np.float32)
+        else:
+            rgb = np.ascontiguousarray(px[..., self.channels], dtype=np.float32)
+        if self.srgb:
+            rgb = _srgb_to_linear(rgb)
+        return rgb
+
+
+def read_image(path: str) -> np.ndarray:
+    """Read an image file as float32 (h, w, 3) with OpenImageIO, rows top-first (LDR decoded
+    from sRGB), not sanitised."""
+    r = _Reader(path)
+    try:
+        return r.all()
+    finally:
+        r.close()
+
+
+def _reduced_latlong(r: _Reader, ow: int, counts: dict) -> tuple[np.ndarray, int]:
+    """Read a latlong a strip at a time, sanitising and box-reducing to width ``ow`` (radiance
+    averaged over solid angle; core/irradiance.py reduce_latlong does the same in one go)."""
+    w, h = r.width, r.height
+    oh = max(1, int(round(ow * h / w)))
+    rows = (np.arange(oh + 1) * h) // oh  # output row j = input rows [rows[j], rows[j+1])
+    cols = (np.arange(ow) * w) // ow
+    cnt = np.diff(np.append(cols, w)).astype(np.float64)
+    sa = cubemap.equirect_solid_angles(h, 1)[:, 0]
+    out = np.empty((oh, ow, 3), np.float32)
+    bad = 0
+    j = 0
+    while j < oh:
+        k = j + 1
+        while k < oh and rows[k + 1] - rows[j] <= STRIP_ROWS:
+            k += 1
+        y0, y1 = int(rows[j]), int(rows[k])
+        strip, b = sanitize(r.rows(y0, y1), counts)
+        bad += b
+        local = rows[j:k] - y0
+        wgt = sa[y0:y1]
+        if w % ow == 0:  # columns first, in float32 (a plain reshape when the factor is whole)
+            kx = w // ow
+            colsum = strip[:, 0::kx].copy()
+            for i in range(1, kx):
+                colsum += strip[:, i::kx]
+            colsum = colsum.astype(np.float64)
+        else:
+            colsum = np.add.reduceat(strip, cols, axis=1).astype(np.float64)
+        a = np.add.reduceat(colsum * wgt[:, None, None], local, axis=0)
+        a /= np.add.reduceat(wgt, local)[:, None, None]
+        out[j:k] = a / cnt[None, :, None]
+        j = k
+    return out, bad
+
+
+def latlong_width_for(cube_size: int | None) -> int:
+    """Widest latlong worth keeping for a cube of ``cube_size`` (None: MAX_LATLONG_WIDTH)."""
+    if not cube_size:
+        return MAX_LATLONG_WIDTH
+    return int(min(MAX_LATLONG_WIDTH, max(8 * int(cube_size), 256)))
+
+
+def _layout_mismatch(path: str, w: int, h: int, layout: str) -> ProbeError:
+    cw, ch = layouts.ASPECT[layout]
+    return ProbeError(f"probe {_name(path)!r} is {w}x{h}, but the {layouts.LABELS[layout]} layout needs a "
+                      f"{cw}:{ch} image; set Probe Layout to match the file")
+
+
+def load_probe(path: str, layout: str = "AUTO", cube_size: int | None = None) -> ProbeImage:
+    """Load a probe file in any layout as a sanitised latitude-longitude ProbeImage.
+
+    ``layout``: 'AUTO' (from the aspect ratio: 2:1 latlong, 4:3 / 3:4 crosses, square = mirror
+    ball with a warning, or six face files by name; else an error) or one of
+    core/layouts.py LAYOUTS. ``cube_size``: the cube it will feed; a latlong wider than
+    :func:`latlong_width_for` is reduced while it is read.
+    """
+    layout = (layout or "AUTO").upper()
+    if layout not in LAYOUT_CHOICES:
+        raise ProbeError(f"unknown probe layout {layout!r} (use one of {', '.join(LAYOUT_CHOICES)})")
+    r = _Reader(path)
+    warnings: list[str] = []
+    counts: dict = {}
+    try:
+        w, h = r.width, r.height
+        if layout == "AUTO":
+            found, warn = layouts.detect(w, h, path)
+            if found is None:
+                raise ProbeError(f"cannot tell the layout of probe {_name(path)!r} ({w}x{h}): "
+                                 "set Probe Layout (latlong needs 2:1, crosses 4:3 or 3:4)")
+            layout = found
+            if warn:
+                warnings.append(warn)
+        if r.ldr:
+            warnings.append(f"{_name(path)} is a low-dynamic-range image: decoded as sRGB, "
+                            "so its lights are clipped at 1 and lighting will be flat")
+        if layout == "LATLONG":
+            target = latlong_width_for(cube_size)
+            if w > target and w > 1:
+                px, bad = _reduced_latlong(r, target, counts)
+                warnings.append(f"{w}x{h} probe reduced to {px.shape[1]}x{px.shape[0]} for a {cube_size or 'default'} cube")
+            else:
+                px, bad = sanitize(r.all(), counts)
+        elif layout == "FACES":
+            px, bad = _load_faces(path, r, counts)
+        else:
+            cw, ch = layouts.ASPECT[layout]
+            if w * ch != h * cw or (layout in ("VCROSS", "HCROSS") and w % cw):
+                raise _layout_mismatch(path, w, h, layout)
+            src, bad = sanitize(r.all(), counts)
+            px = layouts.to_latlong(src, layout).astype(np.float32)
+    finally:
+        r.close()
+    px = np.ascontiguousarray(np.maximum(px, 0.0), dtype=np.float32)
+    if bad:
+        kinds = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
+        warnings.append(f"{bad} texels with invalid values set to 0 ({kinds} channels)")
+    return ProbeImage(pixels=px, path=os.path.abspath(path), layout=layout, source_size=(w, h), sanitized=bad,
+                      warnings=warnings, bad=counts, stats=probe_stats(px))
+
+
+def _load_faces(path: str, first: _Reader, counts: dict) -> tuple[np.ndarray, int]:
+    files = layouts.face_files(path)
+    if not files:
+        raise ProbeError(f"probe {_name(path)!r}: the Six Face Files layout needs a face name such as "
+                         "name_px.exr (px/nx/py/ny/pz/nz, posx/negx..., right/left/top/bottom/front/back)")
+    faces = []
+    bad = 0
+    for f in files:
+        if os.path.abspath(f) == os.path.abspath(path):
+            img = first.all()
+        else:
+            if not os.path.isfile(f):
+                raise ProbeError(f"probe {_name(path)!r}: face file {_name(f)!r} not found")
+            img = read_image(f)
+        if img.shape[0] != img.shape[1] or (faces and img.shape != faces[0].shape):
+            raise ProbeError(f"probe {_name(path)!r}: face {_name(f)!r} is {img.shape[1]}x{img.shape[0]}; "
+                             "faces must be square and the same size")
+        img, b = sanitize(img, counts)
+        bad += b
+        faces.append(img)
+    return layouts.to_latlong(np.stack(faces), "FACES").astype(np.float32), bad
+
+
+def luminance(rgb: np.ndarray) -> np.ndarray:
+    """Rec. 709 luminance (Blender's default scene-linear primaries)."""
+    rgb = np.asarray(rgb)
+    return 0.2126 * rgb[..., 0] + 0.7152 * rgb[..., 1] + 0.0722 * rgb[..., 2]
+
+
+def probe_stats(px: np.ndarray) -> dict:
+    """Facts for the probe's info: peak channel, luminance range in stops (max / smallest
+    positive; and the 1st-99th percentile range, Banterle's robust variant), the fraction of
+    the energy FP16 would clamp away, and Σ L dω of luminance."""
+    h, w = px.shape[:2]
+    lum = luminance(px.astype(np.float64))
+    pos = lum[lum > 0.0]
+    out = {"peak": float(px.max()) if px.size else 0.0, "mean_luminance": float(lum.mean()) if lum.size else 0.0}
+    if pos.size:
+        out["dynamic_range_stops"] = float(np.log2(pos.max() / pos.min()))
+        lo, hi = np.percentile(pos, [1.0, 99.0])
+        out["dynamic_range_stops_p1_p99"] = float(np.log2(hi / lo)) if lo > 0 else 0.0
+    else:
+        out["dynamic_range_stops"] = out["dynamic_range_stops_p1_p99"] = 0.0
+    sa = cubemap.equirect_solid_angles(h, w)
+    out["fp16_clamped_energy"] = rgbe.fp16_clamped_energy(px, sa)
+    out["energy"] = float((lum * sa).sum())
+    return out

@@ -19,6 +19,7 @@ class MaterialData:
     brdf: str = "MIRROR"  # MIRROR | GLASS | DIFFUSE | PORCELAIN
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     ior: float = 1.5
+    use_exact_fresnel: bool = False  # GLASS / PORCELAIN: dielectric equations, not Schlick
 
 
 @dataclass
@@ -54,12 +55,21 @@ class CameraData:
     height: int
 
     @property
+    def is_orthographic(self) -> bool:
+        return abs(self.projection[3, 3] - 1.0) < 1e-9 and abs(self.projection[3, 2]) < 1e-12
+
+    @property
     def position(self) -> np.ndarray:
         return np.linalg.inv(self.view)[:3, 3]
 
     def ray_directions(self) -> np.ndarray:
         """World-space unit ray directions through every pixel centre, (h, w, 3), rows bottom-up
         (the GPU's read-back order). fp64 reference of the background pass."""
+        return self.rays()[1]
+
+    def rays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(origins on the near plane, unit directions), each (h, w, 3), for perspective and
+        orthographic cameras alike."""
         h, w = self.height, self.width
         x = (np.arange(w) + 0.5) / w * 2.0 - 1.0
         y = (np.arange(h) + 0.5) / h * 2.0 - 1.0
@@ -67,8 +77,9 @@ class CameraData:
         inv = np.linalg.inv(self.projection @ self.view)
         near = np.stack([xx, yy, -np.ones_like(xx), np.ones_like(xx)], -1) @ inv.T
         far = np.stack([xx, yy, np.ones_like(xx), np.ones_like(xx)], -1) @ inv.T
-        d = far[..., :3] / far[..., 3:] - near[..., :3] / near[..., 3:]
-        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+        o = near[..., :3] / near[..., 3:]
+        d = far[..., :3] / far[..., 3:] - o
+        return o, d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 @dataclass(frozen=True)
@@ -79,7 +90,10 @@ class ProbeRequest:
     storage: str = "FP32"  # RGBE8 | RGBE16 | FP16 | FP32
     cube_size: int = 512
     rotation: float = 0.0  # radians about world Z
-    layout: str = "AUTO"
+    layout: str = "AUTO"  # AUTO | LATLONG | ANGULAR | MIRROR_BALL | VCROSS | HCROSS | FACES
+    # SH9 | CONVOLUTION. Not part of the key: one cube serves both, each GPUProbe builds the
+    # irradiance it is asked for (GPUProbe.ensure_irradiance).
+    irradiance: str = field(default="SH9", compare=False)
 
 
 @dataclass
@@ -143,3 +157,17 @@ def uv_sphere(segments: int = 64, rings: int = 32, radius: float = 1.0) -> MeshD
         normals=n.astype(np.float32),
         ranges=((0, 0, len(n)),),
     )
+
+
+def sphere_hits(origins: np.ndarray, dirs: np.ndarray, center=(0.0, 0.0, 0.0), radius: float = 1.0):
+    """Analytic ray / sphere intersection: (hit mask, hit points, unit normals, |cos| of the
+    view angle). fp64 reference geometry for shading tests."""
+    oc = origins - np.asarray(center, np.float64)
+    b = (dirs * oc).sum(-1)
+    disc = b * b - ((oc * oc).sum(-1) - radius * radius)
+    hit = disc > 0
+    t = -b - np.sqrt(np.where(hit, disc, 0.0))
+    p = origins + t[..., None] * dirs
+    n = (p - np.asarray(center, np.float64)) / radius
+    cos_view = -(dirs * n).sum(-1)
+    return hit, p, n, cos_view

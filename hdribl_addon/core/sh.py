@@ -189,3 +189,13 @@ def deringing_window(L: np.ndarray, iterations: int = 16) -> tuple[np.ndarray, f
                 lo = mid
         cutoff = min(cutoff, lo)
     return sinc4_window(cutoff), cutoff
+
+
+def rotation_z(angle: float) -> np.ndarray:
+    """(9, 9) matrix M with basis(Rz(angle) d) = basis(d) @ M for every d (exact: each band
+    is closed under rotation; solved by least squares on 64 directions). A probe rotated as
+    the cube is (lookup = Rz(angle) d) has coefficients ``M @ L``."""
+    d = np.random.default_rng(3).normal(size=(64, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    m, *_ = np.linalg.lstsq(basis(d), basis(cubemap.rotate_z(d, angle)), rcond=None)
+    return m

@@ -11,7 +11,7 @@ Frame graph of one frame:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -30,20 +30,39 @@ BACKGROUND = sl.ShaderSpec(
 OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n"
 
 
-def mesh_spec(material: MaterialData) -> sl.ShaderSpec:
-    """Shader variant for one BRDF: only the code a material needs is compiled."""
+# BRDFs whose shader calls probe_irradiance(n) (shaders/brdf.glsl): the probe builds its
+# irradiance only when one of them is visible.
+NEEDS_IRRADIANCE = ("DIFFUSE", "PORCELAIN")
+
+
+def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpec:
+    """Shader variant for one BRDF: only the code a material needs is compiled (the diffuse
+    BRDFs add the probe's irradiance, see NEEDS_IRRADIANCE)."""
+    irr = material.brdf in NEEDS_IRRADIANCE
     return sl.ShaderSpec(
         name="hdribl_mesh",
-        sources=probe_gpu.PROBE_SOURCES + ("brdf.glsl", "mesh_frag.glsl"),
+        sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())
+        + ("brdf.glsl", "mesh_frag.glsl"),
         vertex=("mesh_vert.glsl",),
         vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor")),
         varyings=(("VEC3", "world_pos"), ("VEC3", "world_nor")),
-        samplers=probe_gpu.PROBE_SAMPLERS,
+        samplers=probe_gpu.PROBE_SAMPLERS + (probe_gpu.IRRADIANCE_SAMPLERS if irr else ()),
         push=(("MAT4", "viewproj"), ("VEC4", "cam_pos"), ("VEC4", "color"), ("VEC4", "params")),
-        defines=((f"BRDF_{material.brdf}", 1),),
+        defines=((f"BRDF_{material.brdf}", 1),) + tuple(probe_defines),
         typedef=OBJECT_BLOCK,
         uniform_bufs=((0, "ObjectBlock", "obj"),),
     )
+
+
+def _bind_probe(probe, sh, irradiance: bool) -> None:
+    """Bind the probe's textures that ``sh`` declares. ``GPUProbe.bind`` also binds ``irr``
+    whenever the probe has one, and Blender's ``uniform_sampler`` raises nothing for a sampler
+    the shader lacks: it binds texture unit -1 (seen here: later draws read garbage or the
+    process segfaults). So shaders without IRRADIANCE_SAMPLERS get only the radiance cube."""
+    if irradiance:
+        probe.bind(sh)
+    else:
+        sh.uniform_sampler("env", probe.cube)
 
 
 def _gl_matrix(m: np.ndarray) -> list[float]:
@@ -58,6 +77,7 @@ class FrameResult:
     hdr: np.ndarray | None
     display: np.ndarray | None
     stats: dict = field(default_factory=dict)
+    camera: object = None  # the CameraData the frame was rendered with
 
 
 class _MeshBatches:
@@ -128,10 +148,10 @@ class Pipeline:
 
         cam = frame.camera
         viewproj = cam.projection @ cam.view
-        bg = sl.shader(BACKGROUND)
+        bg = sl.shader(replace(BACKGROUND, defines=BACKGROUND.defines + probe.defines))
 
         def bind_bg(s):
-            probe.bind(s)
+            _bind_probe(probe, s, False)
             s.uniform_float("inv_viewproj", _gl_matrix(np.linalg.inv(viewproj)))
 
         with fb.bind():
@@ -139,7 +159,10 @@ class Pipeline:
         sl.draw_fullscreen(bg, fb, w, h, bind_bg)
         if not frame.instances:
             return
-        cam_pos = list(cam.position) + [1.0]
+        if cam.is_orthographic:  # parallel rays: pass the view direction, w = 0
+            cam_pos = list(-cam.view[2, :3] / np.linalg.norm(cam.view[2, :3])) + [0.0]
+        else:
+            cam_pos = list(cam.position) + [1.0]
         vp = _gl_matrix(viewproj)
         with fb.bind():
             gpu.state.viewport_set(0, 0, w, h)
@@ -157,14 +180,14 @@ class Pipeline:
                 ubo = gpu.types.GPUUniformBuf(block)
                 for slot, batch in batches.ranges:
                     mat = inst.materials[slot] if slot < len(inst.materials) else MaterialData()
-                    sh = sl.shader(mesh_spec(mat))
+                    sh = sl.shader(mesh_spec(mat, probe.defines))
                     sh.bind()
-                    probe.bind(sh)
+                    _bind_probe(probe, sh, mat.brdf in NEEDS_IRRADIANCE)
                     sh.uniform_block("obj", ubo)
                     sl.set_float(sh, "viewproj", vp)
                     sl.set_float(sh, "cam_pos", cam_pos)
                     sl.set_float(sh, "color", list(mat.color) + [1.0])
-                    sl.set_float(sh, "params", [float(mat.ior), 0.0, 0.0, 0.0])
+                    sl.set_float(sh, "params", [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0])
                     batch.draw(sh)
             gpu.state.depth_test_set("NONE")
             gpu.state.depth_mask_set(False)
@@ -176,6 +199,8 @@ class Pipeline:
         t = time.perf_counter()
         w, h = int(frame.camera.width), int(frame.camera.height)
         probe = self.probes.get(frame.probe)
+        if any(m.brdf in NEEDS_IRRADIANCE for inst in frame.instances for m in inst.materials):
+            probe.ensure_irradiance(getattr(frame.probe, "irradiance", "SH9"))
         times["probe"] = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
         self._sync_meshes(frame)
@@ -190,5 +215,6 @@ class Pipeline:
         hdr_np = sl.read_texture(hdr) if read_hdr else None
         disp_np = sl.read_texture(display) if read_display else None
         times["readback"] = (time.perf_counter() - t) * 1e3
-        stats = {"pass_ms": times, "exposure": post_stats.exposure, "probe": probe.info}
-        return FrameResult(hdr=hdr_np, display=disp_np, stats=stats)
+        stats = {"pass_ms": times, "exposure": post_stats.exposure, "probe": probe.info,
+                 "post": post_stats.as_dict()}
+        return FrameResult(hdr=hdr_np, display=disp_np, stats=stats, camera=frame.camera)

@@ -34,9 +34,9 @@ def final_spec(tonemap: str, bloom_levels: int, vignette: bool) -> sl.ShaderSpec
     defines = [(f"TONEMAP_{tonemap}", 1)]
     push = [("FLOAT", "exposure")]
     if bloom_levels > 0:
-        samplers += [(k, "FLOAT_2D", f"bloom{k}") for k in range(1, bloom_levels + 1)]
-        defines += [("USE_BLOOM", 1), ("BLOOM_LEVELS", bloom_levels)]
-        push += [("VEC4", "bloom_w0"), ("VEC4", "bloom_w1")]
+        samplers.append((1, "FLOAT_2D", "bloom"))
+        defines.append(("USE_BLOOM", 1))
+        push.append(("FLOAT", "bloom_scale"))
     if vignette:
         defines.append(("USE_VIGNETTE", 1))
         push.append(("VEC4", "vignette"))
@@ -156,6 +156,21 @@ class PostChain:
                     passes.append(Pass(f"bloom_down{k + 2}", (f"bloom_B{k + 1}",), (f"bloom_L{k + 2}",), down,
                                        lambda k=k: self.bloom.levels[k + 1]["fb"]))
 
+            wts = core_bloom.level_weights(nlev, s.bloom_falloff)
+            for k in range(nlev - 2, -1, -1):
+                def up(res, k=k):
+                    self.bloom.up(k, wts[k], wts[-1] if k + 2 == nlev else 1.0)
+                    res[f"bloom_U{k + 1}"] = self.bloom.levels[k]["tmp"]
+
+                coarse = f"bloom_B{k + 2}" if k + 2 == nlev else f"bloom_U{k + 2}"
+                passes.append(Pass(f"bloom_up{k + 1}", (f"bloom_B{k + 1}", coarse), (f"bloom_U{k + 1}",), up,
+                                   lambda k=k: self.bloom.levels[k]["tmp_fb"]))
+            if nlev == 1:
+                def single(res):
+                    res["bloom_U1"] = self.bloom.levels[0]["tex"]
+
+                passes.append(Pass("bloom_up1", ("bloom_B1",), ("bloom_U1",), single))
+
             def energy(res):
                 stats.bloom_energy = self.bloom.energy(None) * float(s.bloom_intensity)
                 res["bloom_energy"] = stats.bloom_energy
@@ -167,25 +182,22 @@ class PostChain:
             w, h = hdr.width, hdr.height
             out, fb = self._targets(w, h)
             sh = sl.shader(final_spec(s.tonemap, nlev, bool(s.use_vignette)))
-            wts = list(core_bloom.level_weights(nlev, s.bloom_falloff) * float(s.bloom_intensity)) if nlev else []
-            wts += [0.0] * (8 - len(wts))
+            scale = float(s.bloom_intensity)  # level weights are folded into U_1
 
             def bind(sh):
                 sh.uniform_sampler("hdr", hdr)
                 sh.uniform_float("exposure", float(res["exposure"]))
-                for k in range(1, nlev + 1):
-                    sh.uniform_sampler(f"bloom{k}", res[f"bloom_B{k}"])
                 if nlev:
-                    sh.uniform_float("bloom_w0", wts[0:4])
-                    sh.uniform_float("bloom_w1", wts[4:8])
+                    sh.uniform_sampler("bloom", res["bloom_U1"])
+                    sh.uniform_float("bloom_scale", scale)
                 if s.use_vignette:
-                    sh.uniform_float("vignette", [float(s.vignette_strength), float(s.vignette_radius),
+                    sl.set_float(sh, "vignette", [float(s.vignette_strength), float(s.vignette_radius),
                                                   float(s.vignette_softness), w / h])
 
             sl.draw_fullscreen(sh, fb, w, h, bind)
             res["display"] = out
 
-        reads = ("hdr", "exposure") + tuple(f"bloom_B{k}" for k in range(1, nlev + 1))
+        reads = ("hdr", "exposure") + (("bloom_U1",) if nlev else ())
         passes.append(Pass("final", reads, ("display",), final, lambda: self._fb))
         return FrameGraph(passes)
 

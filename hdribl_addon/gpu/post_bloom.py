@@ -1,8 +1,8 @@
 """Bloom on the GPU (section 2.4 of the report): bright-pass + Karis 2x2 to level 1, then per
 level a separable binomial blur (x then y) and a 2x2 box down to the next level. The blurred
 levels B_1..B_n are sampled bilinearly and weighted in the final pass (post_tonemap_frag.glsl).
-All levels are RGBA16F (FP16 as the report suggests; no RGBE in the blur chain); the bright-pass
-output is clamped to the FP16 range. fp64 reference: core/bloom.py.
+The levels L_k / B_k are RGBA16F (FP16 as the report suggests; no RGBE in the blur chain; the
+bright-pass output is clamped to the FP16 range); the blur intermediates and U_k are RGBA32F. fp64 reference: core/bloom.py.
 """
 from __future__ import annotations
 
@@ -26,13 +26,30 @@ DOWN = sl.ShaderSpec(
 )
 
 
-def blur_spec(taps: int) -> sl.ShaderSpec:
+UP = sl.ShaderSpec(
+    name="hdribl_bloom_up",
+    sources=("post_bloom_up_frag.glsl",),
+    samplers=((0, "FLOAT_2D", "fine"), (1, "FLOAT_2D", "coarse")),
+    push=(("FLOAT", "w_fine"), ("FLOAT", "w_coarse")),
+)
+# bilinear pair fetches in the blur (bench.py case bloom_blur_*: faster, same result to FP16)
+BLUR_LINEAR = False
+
+
+def _weights_literal(taps: int) -> str:
+    """GLSL array literal of the binomial weights C(n, i) / 2^n (exact in float)."""
+    w = core_bloom.binomial_weights(taps)
+    return "float[%d](%s)" % (len(w), ", ".join(repr(float(x)) for x in w))
+
+
+def blur_spec(taps: int, linear: bool = BLUR_LINEAR) -> sl.ShaderSpec:
     return sl.ShaderSpec(
         name="hdribl_bloom_blur",
         sources=("post_bloom_blur_frag.glsl",),
         samplers=((0, "FLOAT_2D", "src"),),
         push=(("INT", "axis"),),
-        defines=(("TAPS", int(taps)),),
+        defines=(("TAPS", int(taps)), ("BLUR_W", _weights_literal(taps)))
+        + ((("BLUR_LINEAR", 1),) if linear else ()),
     )
 
 
@@ -41,6 +58,7 @@ class BloomChain:
 
     def __init__(self, fmt: str = FORMAT):
         self.format = fmt
+        self.linear = BLUR_LINEAR
         self._key = None
         self.levels = []  # per level: dict(tex, fb, tmp, tmp_fb, size)
 
@@ -52,7 +70,9 @@ class BloomChain:
             self.levels = []
             for size in core_bloom.level_sizes(w, h, n):
                 t = gpu.types.GPUTexture(size, format=self.format)
-                tmp = gpu.types.GPUTexture(size, format=self.format)
+                # the blur's intermediate (and U_k of the upsample chain) in FP32: a single FP16
+                # rounding per blurred level keeps the separable blur within 1e-3 of the 2-D one
+                tmp = gpu.types.GPUTexture(size, format="RGBA32F")
                 self.levels.append(dict(tex=t, fb=gpu.types.GPUFrameBuffer(color_slots=(t,)),
                                         tmp=tmp, tmp_fb=gpu.types.GPUFrameBuffer(color_slots=(tmp,)),
                                         size=size))
@@ -74,7 +94,7 @@ class BloomChain:
     def blur_level(self, k: int, taps: int) -> None:
         """B_k = blur_y(blur_x(L_k)), in place in level k (via its tmp target)."""
         lv = self.levels[k]
-        sh = sl.shader(blur_spec(taps))
+        sh = sl.shader(blur_spec(taps, self.linear))
 
         def bx(s):
             s.uniform_sampler("src", lv["tex"])
@@ -92,6 +112,24 @@ class BloomChain:
         src, dst = self.levels[k], self.levels[k + 1]
         sl.draw_fullscreen(sl.shader(DOWN), dst["fb"], *dst["size"],
                            lambda s: s.uniform_sampler("src", src["tex"]))
+
+    def up(self, k: int, w_fine: float, w_coarse: float) -> None:
+        """U_k (into level k's tmp) = w_fine B_k + w_coarse bilinear(coarse), where coarse is
+        B_n for the deepest step, else U_{k+1}."""
+        lv, nxt = self.levels[k], self.levels[k + 1]
+        coarse = nxt["tex"] if k + 2 == len(self.levels) else nxt["tmp"]
+
+        def bind(s):
+            s.uniform_sampler("fine", lv["tex"])
+            s.uniform_sampler("coarse", coarse)
+            s.uniform_float("w_fine", float(w_fine))
+            s.uniform_float("w_coarse", float(w_coarse))
+
+        sl.draw_fullscreen(sl.shader(UP), lv["tmp_fb"], *lv["size"], bind)
+
+    def result(self):
+        """Texture of U_1 (B_1 when there is a single level)."""
+        return self.levels[0]["tex"] if len(self.levels) == 1 else self.levels[0]["tmp"]
 
     def energy(self, weights) -> float:
         """Mean luminance the bloom adds (scene-linear, before intensity): read the smallest

@@ -17,7 +17,7 @@ import math
 from ..core import luminance as lum
 from . import shader_lib as sl
 
-DEFAULT = "COMPUTE"
+DEFAULT = "FRAGMENT"  # measured faster on llvmpipe (bench.py reduce_*)
 GROUP = 16
 TILE = 64
 FACTOR = 4
@@ -103,9 +103,8 @@ class Reduction:
 
     def read(self, total: int) -> lum.LumStats:
         """Read the 4 result floats back and turn them into LumStats (core/luminance.finalize)."""
-        buf = self._levels[-1][1].read_color(0, 0, 1, 1, 4, 0, "FLOAT")
-        buf.dimensions = 4
-        s, lo, hi, n = (float(x) for x in buf)
+        # texture read, not framebuffer.read_color: the latter returns zeros after imageStore
+        s, lo, hi, n = (float(x) for x in sl.read_texture(self._levels[-1][0]).ravel())
         return lum.finalize(s, lo, hi, n, total)
 
     def run(self, hdr_tex) -> lum.LumStats:

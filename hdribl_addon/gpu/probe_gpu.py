@@ -1,9 +1,23 @@
-"""Probe cube maps on the GPU.
+"""Probe cube maps and diffuse irradiance on the GPU.
 
-:class:`GPUProbe` holds the cube built from one :class:`ProbeImage` for one
-:class:`ProbeRequest`; shaders read it through ``probe_radiance(d)`` (shaders/probe_sample.glsl)
-after :meth:`GPUProbe.bind`. :class:`ProbeCache` keeps built probes per request so a second
-frame with the same probe converts nothing.
+:class:`GPUProbe` holds what one :class:`ProbeRequest` needs on the GPU:
+
+* ``cube``: the radiance cube, a 6-face atlas n x 6n (face f = rows f n .. (f + 1) n - 1) in
+  the request's storage (core/rgbe.py: RGBE8 in RGBA8, RGBE16 in RGBA16, FP16, FP32), built by
+  one full-screen pass from the uploaded latitude-longitude image. Shaders read it through
+  ``probe_radiance(d)`` (shaders/probe_sample.glsl), which decodes before filtering; a shader
+  using it merges ``PROBE_SOURCES``, ``PROBE_SAMPLERS`` and ``probe_defines(storage)`` (or
+  ``probe.defines``) into its ShaderSpec and calls ``probe.bind(sh)``.
+* ``irr`` (built only by :meth:`GPUProbe.ensure_irradiance`, i.e. when a visible material is
+  diffuse): SH9 (9 x 1 texels, the default) or the report's convolution cube (m x 6m atlas),
+  read through ``probe_irradiance(n)`` (shaders/probe_irradiance.glsl): merge
+  ``IRRADIANCE_SOURCES`` after ``PROBE_SOURCES`` and ``IRRADIANCE_SAMPLERS``. Both methods
+  share one shader (the texture's height tells them apart), so no define is needed.
+* later: prefiltered specular levels would be one more atlas + sampler here.
+
+:class:`ProbeCache` keeps built probes per request (memory); the CPU side (decode, layout
+conversion, SH9, convolution) is also cached on disk by core/probe_store.py, keyed by the
+file's content hash and the settings.
 """
 from __future__ import annotations
 
@@ -11,24 +25,64 @@ import time
 
 import numpy as np
 
-from ..core import probe_io
+from ..core import irradiance as core_irr
+from ..core import probe_io, probe_store, rgbe
 from ..core.scene_data import ProbeRequest
 from . import shader_lib as sl
 
-CUBE_FROM_LATLONG = sl.ShaderSpec(
-    name="hdribl_cube_from_latlong",
-    sources=("cube_common.glsl", "probe_sample.glsl", "cube_from_latlong_frag.glsl"),
-    samplers=((0, "FLOAT_2D", "src"), (1, "FLOAT_2D", "env")),
-    push=(("INT", "face_size"), ("FLOAT", "rotation")),
-)
-
-# What a shader that calls probe_radiance() must declare (merge into its ShaderSpec).
+# What a shader that calls probe_radiance() must declare (merge into its ShaderSpec), plus
+# probe_defines(storage) in its defines.
 PROBE_SAMPLERS = ((0, "FLOAT_2D", "env"),)
-PROBE_SOURCES = ("cube_common.glsl", "probe_sample.glsl")
+PROBE_SOURCES = ("cube_common.glsl", "rgbe.glsl", "probe_sample.glsl")
+# ... and what one that calls probe_irradiance(n) adds (sources go after PROBE_SOURCES).
+IRRADIANCE_SAMPLERS = ((1, "FLOAT_2D", "irr"),)
+IRRADIANCE_SOURCES = ("probe_irradiance.glsl",)
+
+_STORAGE_DEFINES = {
+    "RGBE8": (("PROBE_RGBE8", 1),),
+    "RGBE16": (("PROBE_RGBE16", 1),),
+    "FP16": (("PROBE_FP16", 1),),
+    "FP32": (),
+}
+
+
+def probe_defines(storage: str) -> tuple:
+    """ShaderSpec defines that select the cube's storage decoder in shaders/rgbe.glsl."""
+    try:
+        return _STORAGE_DEFINES[storage]
+    except KeyError:
+        raise ValueError(f"unknown probe storage {storage!r} (use one of {', '.join(rgbe.STORAGES)})") from None
+
+
+def cube_from_latlong_spec(storage: str) -> sl.ShaderSpec:
+    return sl.ShaderSpec(
+        name="hdribl_cube_from_latlong",
+        sources=("cube_common.glsl", "rgbe.glsl", "cube_from_latlong_frag.glsl"),
+        samplers=((0, "FLOAT_2D", "src"),),
+        push=(("INT", "face_size"), ("FLOAT", "rotation")),
+        defines=probe_defines(storage),
+    )
+
+
+CUBE_FROM_LATLONG = cube_from_latlong_spec("FP32")
+
+
+def _upload_rgba32f(rgb: np.ndarray):
+    """A float32 RGBA texture of an (h, w, 3) array (rows in memory order)."""
+    import gpu
+
+    h, w = rgb.shape[:2]
+    rgba = np.empty((h, w, 4), np.float32)
+    rgba[..., :3] = rgb
+    rgba[..., 3] = 1.0
+    buf, keep = sl.float_buffer(rgba)
+    tex = gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf)
+    del keep
+    return tex
 
 
 class GPUProbe:
-    """A probe's cube map (and, later, its irradiance and prefiltered levels)."""
+    """A probe's radiance cube and (on demand) its diffuse irradiance."""
 
     def __init__(self, image: probe_io.ProbeImage, request: ProbeRequest):
         import gpu
@@ -36,16 +90,13 @@ class GPUProbe:
         t0 = time.perf_counter()
         self.request = request
         self.image = image
+        self.storage = request.storage
+        self.defines = probe_defines(request.storage)
         n = int(request.cube_size)
-        h, w = image.pixels.shape[:2]
-        rgba = np.concatenate([image.pixels, np.ones((h, w, 1), np.float32)], -1)
-        buf, keep = sl.float_buffer(rgba)
-        src = gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf)
-        del keep
-        # the cube: a 6-face atlas n x 6n (face f = rows f n .. (f + 1) n - 1)
-        self.cube = gpu.types.GPUTexture((n, 6 * n), format="RGBA32F")
+        src = _upload_rgba32f(image.pixels)
+        self.cube = gpu.types.GPUTexture((n, 6 * n), format=rgbe.GPU_FORMAT[request.storage])
         fb = gpu.types.GPUFrameBuffer(color_slots=(self.cube,))
-        sh = sl.shader(CUBE_FROM_LATLONG)
+        sh = sl.shader(cube_from_latlong_spec(request.storage))
 
         def bind(s):
             s.uniform_sampler("src", src)
@@ -54,42 +105,138 @@ class GPUProbe:
 
         sl.draw_fullscreen(sh, fb, n, 6 * n, bind)
         self.build_ms = (time.perf_counter() - t0) * 1e3
+        self.irr = None
+        self.irradiance_method = None
+        self.irradiance_data = None
+        self.irradiance_ms = 0.0
+        self._irr_by_method: dict = {}
 
+    # --- irradiance -----------------------------------------------------------------------
+    def ensure_irradiance(self, method: str | None = None):
+        """Build (once per method) the diffuse irradiance that ``probe_irradiance(n)`` reads
+        and make it the one :meth:`bind` binds. ``method``: 'SH9' (default) or 'CONVOLUTION'
+        (the report's cosine-convolved cube, computed on the CPU in fp64, then uploaded).
+        Cheap when already built."""
+        method = method or getattr(self.request, "irradiance", "SH9") or "SH9"
+        if method not in core_irr.IRRADIANCE_METHODS:
+            raise ValueError(f"unknown irradiance method {method!r} (use SH9 or CONVOLUTION)")
+        hit = self._irr_by_method.get(method)
+        if hit is None:
+            t0 = time.perf_counter()
+            data = probe_store.irradiance(self.image, method, float(self.request.rotation))
+            if method == "SH9":
+                tex = _upload_rgba32f(np.asarray(data["coeffs"], np.float32).reshape(1, 9, 3))
+            else:
+                cube = np.asarray(data["cube"], np.float32)  # (6, m, m, 3)
+                m = cube.shape[1]
+                tex = _upload_rgba32f(cube.reshape(6 * m, m, 3))
+            hit = self._irr_by_method[method] = (tex, data, (time.perf_counter() - t0) * 1e3)
+        self.irr, self.irradiance_data, self.irradiance_ms = hit
+        self.irradiance_method = method
+        return self.irr
+
+    # --- shaders --------------------------------------------------------------------------
     def bind(self, sh) -> None:
-        """Bind the probe's textures to a shader built with PROBE_SAMPLERS."""
+        """Bind the probe's textures to a shader built with PROBE_SAMPLERS (and, if it was
+        built, the irradiance to one with IRRADIANCE_SAMPLERS)."""
         sh.uniform_sampler("env", self.cube)
+        if self.irr is not None:
+            try:
+                sh.uniform_sampler("irr", self.irr)
+            except ValueError:  # this shader does not read the irradiance
+                pass
+
+    @property
+    def memory_bytes(self) -> int:
+        n = int(self.request.cube_size)
+        irr = 0
+        for tex, _data, _ms in self._irr_by_method.values():
+            irr += tex.width * tex.height * 16
+        return rgbe.cube_bytes(n, self.storage) + irr
 
     @property
     def info(self) -> dict:
-        """Facts for the UI and statistics."""
+        """Facts for the UI and statistics (see core/probe_io.py ProbeImage.stats)."""
         w, h = self.image.source_size
-        return {
+        st = self.image.stats
+        out = {
             "path": self.image.path,
             "layout": self.image.layout,
             "resolution": (w, h),
-            "storage": self.request.storage,
+            "latlong_resolution": (self.image.pixels.shape[1], self.image.pixels.shape[0]),
+            "storage": self.storage,
             "cube_size": self.request.cube_size,
+            "memory_bytes": self.memory_bytes,
+            "peak": st.get("peak", 0.0),
+            "dynamic_range_stops": st.get("dynamic_range_stops", 0.0),
+            "fp16_clamped_energy": st.get("fp16_clamped_energy", 0.0),
+            "clamped_energy": st.get("fp16_clamped_energy", 0.0) if self.storage == "FP16" else 0.0,
             "sanitized_texels": self.image.sanitized,
             "build_ms": self.build_ms,
             "warnings": list(self.image.warnings),
+            "irradiance": None,
         }
+        if self.irradiance_data is not None:
+            out["irradiance"] = {
+                "method": self.irradiance_method,
+                "build_ms": self.irradiance_ms,
+                "error": self.irradiance_data.get("error"),
+            }
+        return out
 
 
 class ProbeCache:
-    """Built probes by request; ``conversions`` counts the cubes actually built."""
+    """Built probes by request; ``conversions`` counts the cubes actually built on the GPU,
+    ``decodes`` the probe files actually decoded (not found in the disk cache either)."""
 
     def __init__(self, capacity: int = 4):
         self.capacity = capacity
         self._items: dict[ProbeRequest, GPUProbe] = {}
         self.conversions = 0
+        self.decodes = 0
 
     def get(self, request: ProbeRequest) -> GPUProbe:
         hit = self._items.pop(request, None)
         if hit is None:
-            image = probe_io.load_probe(request.path)
+            image, decoded = probe_store.load(request.path, request.layout, int(request.cube_size))
+            self.decodes += int(decoded)
             hit = GPUProbe(image, request)
             self.conversions += 1
         self._items[request] = hit  # most recently used last
         while len(self._items) > self.capacity:
             self._items.pop(next(iter(self._items)))
         return hit
+
+
+def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False) -> np.ndarray:
+    """``probe_radiance(d)`` (or ``probe_irradiance(d)``) on the GPU at directions (..., 3):
+    the shaders' own answer, for tests and the benchmark. Returns (..., 3) float32."""
+    import gpu
+
+    d = np.asarray(dirs, np.float32)
+    flat = d.reshape(-1, 3)
+    w = min(len(flat), 1024)
+    h = -(-len(flat) // w)
+    pad = np.zeros((h * w, 3), np.float32)
+    pad[:len(flat)] = flat
+    src = _upload_rgba32f(pad.reshape(h, w, 3))
+    out = gpu.types.GPUTexture((w, h), format="RGBA32F")
+    fb = gpu.types.GPUFrameBuffer(color_slots=(out,))
+    defines = probe.defines + ((("EVAL_IRRADIANCE", 1),) if irradiance else ())
+    spec = sl.ShaderSpec(
+        name="hdribl_probe_eval",
+        sources=PROBE_SOURCES + (IRRADIANCE_SOURCES if irradiance else ()) + ("probe_eval_frag.glsl",),
+        samplers=PROBE_SAMPLERS + (IRRADIANCE_SAMPLERS if irradiance else ()) + ((2, "FLOAT_2D", "dirs"),),
+        defines=defines,
+    )
+    if irradiance and probe.irr is None:
+        probe.ensure_irradiance()
+    sh = sl.shader(spec)
+
+    def bind(s):
+        probe.bind(s)
+        s.uniform_sampler("dirs", src)
+
+    sl.draw_fullscreen(sh, fb, w, h, bind)
+    res = sl.read_texture(out)  # rows bottom-up = row index order of gl_FragCoord.y
+    return res.reshape(-1, 4)[:len(flat), :3].reshape(d.shape)

@@ -1,10 +1,91 @@
-/* BRDFs of the report (Jorge & Frishert 2007, section 2.2). color.rgb = material colour,
- * params.x = ior. One is compiled per shader variant via the BRDF_* define. */
-vec3 shade(vec3 v, vec3 n)
+/* BRDFs of the report (Jorge & Frishert 2007, section 2.2): mirror, glass, diffuse, porcelain.
+ * One is compiled per shader variant via the BRDF_* define (gpu/pipeline.py mesh_spec).
+ * fp64 reference of every function here: core/brdf.py and core/fresnel.py.
+ *
+ * Inputs: color.rgb = material colour; params.x = ior; params.y > 0.5 = exact Fresnel
+ * (dielectric equations) instead of Schlick's approximation.
+ * shade(v, n, inside): v = unit eye -> surface direction, n = unit shading normal on the eye's
+ * side, inside = the eye sees the surface from inside the mesh (a back face of a closed
+ * mesh: light goes from the medium, n1 = ior, out to air, n2 = 1).
+ * probe_radiance(d) (probe_sample.glsl) is the radiance arriving from direction d;
+ * probe_irradiance(n) (probe_irradiance.glsl, DIFFUSE / PORCELAIN variants only) is
+ * E(n) = integral of L(w) max(0, n.w) dw. */
+
+/* Schlick, "An Inexpensive BRDF Model for Physically-based Rendering", CGF 13(3) 1994,
+ * eq. 24: F = F0 + (1 - F0)(1 - c)^5, F0 = ((n1 - n2) / (n1 + n2))^2. Inside the denser
+ * medium (n1 > n2) c = cos(theta_t), the transmitted angle, and total internal reflection
+ * ((n1/n2)^2 (1 - cos^2 theta_i) > 1) gives F = 1 (core/fresnel.py schlick). */
+float fresnel_schlick(float cos_i, float n1, float n2)
 {
+  float f0 = (n1 - n2) / (n1 + n2);
+  f0 *= f0;
+  float sin2_t = (n1 / n2) * (n1 / n2) * max(0.0, 1.0 - cos_i * cos_i);
+  if (sin2_t > 1.0) {
+    return 1.0;
+  }
+  float c = (n1 > n2) ? sqrt(max(0.0, 1.0 - sin2_t)) : cos_i;
+  float m = 1.0 - c;
+  float m2 = m * m;
+  return f0 + (1.0 - f0) * m2 * m2 * m;
+}
+
+/* Exact unpolarised reflectance of a smooth dielectric (Hecht, Optics, 4th ed., eqs.
+ * 4.42-4.43; PBRT 3rd ed. sec. 8.2.1 FrDielectric): R = (r_par^2 + r_perp^2) / 2
+ * (core/fresnel.py dielectric_exact). */
+float fresnel_exact(float cos_i, float n1, float n2)
+{
+  if (n1 == n2) {
+    return 0.0; /* no interface */
+  }
+  float sin2_t = (n1 / n2) * (n1 / n2) * max(0.0, 1.0 - cos_i * cos_i);
+  if (sin2_t >= 1.0) {
+    return 1.0;
+  }
+  float cos_t = sqrt(1.0 - sin2_t);
+  float r_par = (n2 * cos_i - n1 * cos_t) / (n2 * cos_i + n1 * cos_t);
+  float r_perp = (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t);
+  return 0.5 * (r_par * r_par + r_perp * r_perp);
+}
+
+float fresnel_term(float cos_i, float n1, float n2)
+{
+  return (params.y > 0.5) ? fresnel_exact(cos_i, n1, n2) : fresnel_schlick(cos_i, n1, n2);
+}
+
+vec3 shade(vec3 v, vec3 n, bool inside)
+{
+  float cos_i = clamp(-dot(n, v), 0.0, 1.0);
 #if defined(BRDF_MIRROR)
-  /* Perfect mirror: the probe in the reflection direction r = v - 2 (n.v) n. */
+  /* Perfect mirror: the probe in the reflection direction r = v - 2 (n.v) n, tinted. */
   return color.rgb * probe_radiance(reflect(v, n));
+#elif defined(BRDF_GLASS)
+  /* Report sec. 2.2: refraction and reflection both looked up in the probe and mixed by
+   * Fresnel's term, L = F L(r) + (1 - F) color L(t). Single interface: t = refract(v, n,
+   * n1/n2) indexes the probe directly. Seen from inside, n1 = ior and n2 = 1; under total
+   * internal reflection GLSL's refract() returns 0 and F = 1 (core/brdf.py glass). */
+  float ior = params.x;
+  float n1 = inside ? ior : 1.0;
+  float n2 = inside ? 1.0 : ior;
+  float eta = n1 / n2;
+  float k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+  vec3 lr = probe_radiance(reflect(v, n));
+  if (k < 0.0) {
+    return lr; /* total internal reflection: F = 1 */
+  }
+  float f = fresnel_term(cos_i, n1, n2);
+  vec3 t = refract(v, n, eta);
+  return f * lr + (1.0 - f) * color.rgb * probe_radiance(t);
+#elif defined(BRDF_DIFFUSE)
+  /* Lambert: albedo E(n) / pi; the report indexes its irradiance (diffuse convolution) map
+   * with the normal. */
+  return color.rgb * probe_irradiance(n) * (1.0 / M_PI);
+#elif defined(BRDF_PORCELAIN)
+  /* Report sec. 2.2: a diffuse base plus a Fresnel-weighted mirror reflection (air -> ior,
+   * F0 = ((ior - 1) / (ior + 1))^2). The base is weighted by the coat's transmittance 1 - F
+   * so that no more energy leaves than arrives (core/brdf.py porcelain). */
+  float f = fresnel_term(cos_i, 1.0, params.x);
+  vec3 base = color.rgb * probe_irradiance(n) * (1.0 / M_PI);
+  return (1.0 - f) * base + f * probe_radiance(reflect(v, n));
 #else
   return vec3(0.0);
 #endif

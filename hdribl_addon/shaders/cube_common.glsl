@@ -40,6 +40,21 @@ vec2 cube_face_st(vec3 d, out int face)
   return 0.5 * (vec2(sc, tc) / ma + 1.0);
 }
 
+/* Texel p of face `face` of an n x 6n cube atlas, for p up to one texel outside the face:
+ * a texel centre past an edge is re-projected onto the neighbouring face (seamless
+ * filtering; core/cubemap.py sample_cube). Returns the texel's atlas coordinates. */
+ivec2 cube_atlas_texel(int face, ivec2 p, int n)
+{
+  if (p.x < 0 || p.y < 0 || p.x >= n || p.y >= n) {
+    vec3 d = cube_face_dir(face, (vec2(p) + 0.5) / float(n));
+    int f2;
+    vec2 st = cube_face_st(d, f2);
+    p = clamp(ivec2(floor(st * float(n))), ivec2(0), ivec2(n - 1));
+    face = f2;
+  }
+  return ivec2(p.x, p.y + face * n);
+}
+
 /* Blender's Environment Texture 'Equirectangular' mapping; v = 0 is the image's top row. */
 vec2 dir_to_equirect(vec3 d)
 {

@@ -2,7 +2,7 @@
  * latitude-longitude image (core/cubemap.py cube_from_equirect): bilinear on texel centres,
  * wrapping in u, clamping in v, done with texelFetch because Python-made textures clamp.
  * The probe rotation about Z is baked in (lookup direction = Rz(rotation) * d, as Blender's
- * Mapping node does). probe_encode() (probe_sample.glsl) stores the storage format. */
+ * Mapping node does). probe_encode() (rgbe.glsl) stores the storage format. */
 vec3 fetch_latlong(ivec2 p, ivec2 size)
 {
   p.x = (p.x % size.x + size.x) % size.x;

@@ -1,12 +1,25 @@
-/* Surface shading by the probe; the BRDF functions live in brdf.glsl. */
+/* Surface shading by the probe; the BRDF functions live in brdf.glsl.
+ *
+ * Inside or outside: the geometric normal from screen-space derivatives of the world
+ * position, oriented like the stored (outward) normal, says which side of the surface the eye
+ * is on. This ignores winding and gl_FrontFacing, so negative scale and open meshes need no
+ * special case; the normal matrix (inverse transpose) keeps normals outward under any
+ * transform. Seen from inside (a back face: camera inside a closed mesh, or the far wall of
+ * an open or concave one) the shading normal is flipped towards the eye and glass treats the
+ * interface as medium -> air. A smooth shading normal that faces slightly away from the eye
+ * near the silhouette is kept as is (the BRDFs clamp cos(theta) to [0, 1]). */
 void main()
 {
   vec3 n = normalize(world_nor);
-  vec3 v = normalize(world_pos - cam_pos.xyz); /* eye -> surface */
-  /* Normals face the eye (open meshes, back faces); independent of winding, so negative
-   * scale needs no special case. */
-  if (dot(n, v) > 0.0) {
+  /* eye -> surface; cam_pos.w = 0: orthographic camera, cam_pos.xyz = its view direction */
+  vec3 v = cam_pos.w > 0.0 ? normalize(world_pos - cam_pos.xyz) : normalize(cam_pos.xyz);
+  vec3 ng = cross(dFdx(world_pos), dFdy(world_pos));
+  if (dot(ng, n) < 0.0) {
+    ng = -ng; /* outward like the stored normal */
+  }
+  bool inside = dot(ng, v) > 0.0;
+  if (inside) {
     n = -n;
   }
-  out_color = vec4(shade(v, n), 1.0);
+  out_color = vec4(shade(v, n, inside), 1.0);
 }

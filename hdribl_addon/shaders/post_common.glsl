@@ -37,3 +37,4 @@ vec4 stats_pixel(vec3 rgb)
   float l = max(luminance(max(rgb, vec3(0.0))), 0.0);
   return vec4(log(LUM_DELTA + l), l > 0.0 ? l : LUM_BIG, l, 1.0);
 }
+

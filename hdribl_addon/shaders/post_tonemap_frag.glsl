@@ -2,14 +2,6 @@
  * 2007, eq. 1 and 2); core/tonemap.py combine() is the fp64 reference. exposure = linear
  * multiplier. Output is display-referred linear: Blender's 'Standard' view transform applies
  * the sRGB encoding. */
-#ifdef USE_BLOOM
-vec3 bloom_level(sampler2D t, int k)
-{
-  vec2 uvk = gl_FragCoord.xy / (float(1 << k) * vec2(textureSize(t, 0)));
-  return texture(t, uvk).rgb;
-}
-#endif
-
 void main()
 {
   vec3 c = sanitize(texelFetch(hdr, ivec2(gl_FragCoord.xy), 0).rgb);
@@ -17,23 +9,8 @@ void main()
   c = max(c, vec3(0.0));
 #endif
 #ifdef USE_BLOOM
-  vec3 b = bloom_w0.x * bloom_level(bloom1, 1);
-#  if BLOOM_LEVELS > 1
-  b += bloom_w0.y * bloom_level(bloom2, 2);
-#  endif
-#  if BLOOM_LEVELS > 2
-  b += bloom_w0.z * bloom_level(bloom3, 3);
-#  endif
-#  if BLOOM_LEVELS > 3
-  b += bloom_w0.w * bloom_level(bloom4, 4);
-#  endif
-#  if BLOOM_LEVELS > 4
-  b += bloom_w1.x * bloom_level(bloom5, 5);
-#  endif
-#  if BLOOM_LEVELS > 5
-  b += bloom_w1.y * bloom_level(bloom6, 6);
-#  endif
-  c += b;
+  /* U_1 of the upsample chain (post_bloom_up_frag.glsl), bilinear at this pixel's centre */
+  c += bloom_scale * texture(bloom, gl_FragCoord.xy / (2.0 * vec2(textureSize(bloom, 0)))).rgb;
 #endif
   c *= exposure;
 #ifdef USE_VIGNETTE

@@ -13,15 +13,7 @@
 
 vec3 probe_fetch_face(int face, ivec2 p, int n)
 {
-  if (p.x < 0 || p.y < 0 || p.x >= n || p.y >= n) {
-    /* outside the face: the texel centre's direction lands on the neighbouring face */
-    vec3 d = cube_face_dir(face, (vec2(p) + 0.5) / float(n));
-    int f2;
-    vec2 st = cube_face_st(d, f2);
-    p = clamp(ivec2(floor(st * float(n))), ivec2(0), ivec2(n - 1));
-    face = f2;
-  }
-  return probe_decode(texelFetch(env, ivec2(p.x, p.y + face * n), 0));
+  return probe_decode(texelFetch(env, cube_atlas_texel(face, p, n), 0));
 }
 
 vec3 probe_radiance(vec3 d)

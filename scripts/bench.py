@@ -1,0 +1,366 @@
+"""Speed vs error of hdribl's GPU passes, each against its numpy fp64 reference in the same run.
+
+    python scripts/bench.py [--case NAME ...] [--size 1920x1080] [--repeat 5] [--json out.json]
+    python scripts/bench.py --list
+
+Runs with the bpy wheel (or ``blender -b --python scripts/bench.py -- ARGS``). GPU cases run
+inside ``render()`` of a registered engine (the only place a GPU context exists headless).
+Add a probe case with ``@case("name", gpu=True)``: it gets a :class:`Ctx` and returns a dict
+(ms, ref_ms and error numbers); ``speedup = ref_ms / ms`` is added for you.
+GPU times are wall-clock with the GPU finished (a read-back ends every timed run).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+import numpy as np  # noqa: E402
+
+CASES: dict = {}
+
+
+def case(name: str, gpu: bool = True):
+    """Register a bench case ``fn(ctx) -> dict``."""
+    def deco(fn):
+        CASES[name] = (fn, gpu)
+        return fn
+    return deco
+
+
+class Ctx:
+    def __init__(self, width: int, height: int, repeat: int):
+        self.width, self.height, self.repeat = width, height, repeat
+        self._frame = None
+        self._tex = None
+
+    def frame(self) -> np.ndarray:
+        """A real HDRI (Blender's bundled 'sunset', peaks ~ 1e4) resized to the bench size."""
+        if self._frame is None:
+            import bpy
+
+            from hdribl_addon.core import probe_io
+
+            d = bpy.utils.system_resource("DATAFILES", path="studiolights/world")
+            img = probe_io.load_probe(os.path.join(d, "sunset.exr")).pixels
+            ys = (np.arange(self.height) * img.shape[0] // self.height)
+            xs = (np.arange(self.width) * img.shape[1] // self.width)
+            self._frame = np.ascontiguousarray(img[ys][:, xs, :3], np.float32)
+        return self._frame
+
+    def texture(self):
+        if self._tex is None:
+            import gpu
+
+            from hdribl_addon.gpu import shader_lib as sl
+
+            rgba = np.ones((self.height, self.width, 4), np.float32)
+            rgba[..., :3] = self.frame()
+            buf, keep = sl.float_buffer(rgba)
+            self._tex = gpu.types.GPUTexture((self.width, self.height), format="RGBA32F", data=buf)
+            del keep
+        return self._tex
+
+    def time(self, fn, repeat=None):
+        """Median wall time (ms) of ``fn()`` after one warm-up run; returns (ms, last result)."""
+        res = fn()
+        ts = []
+        for _ in range(repeat or self.repeat):
+            t = time.perf_counter()
+            res = fn()
+            ts.append((time.perf_counter() - t) * 1e3)
+        return statistics.median(ts), res
+
+
+def _finish(fb):
+    fb.read_color(0, 0, 1, 1, 4, 0, "FLOAT")
+
+
+# --- cases ------------------------------------------------------------------------------------
+def _reduce_case(ctx, variant, tile=64):
+    from hdribl_addon.core import luminance
+    from hdribl_addon.gpu.post_reduce import Reduction
+
+    tex = ctx.texture()
+    red = Reduction(variant, tile=tile)
+    ms, got = ctx.time(lambda: red.run(tex))
+    ref_ms, ref = ctx.time(lambda: luminance.frame_stats(ctx.frame()), 2)
+    return dict(ms=ms, ref_ms=ref_ms, log_avg_rel_err=abs(got.log_avg / ref.log_avg - 1),
+                lmin_rel_err=abs(got.lmin / ref.lmin - 1), lmax_rel_err=abs(got.lmax / ref.lmax - 1))
+
+
+@case("reduce_fragment")
+def reduce_fragment(ctx):
+    """Fragment ping-pong, 4x4 per pass."""
+    return _reduce_case(ctx, "FRAGMENT")
+
+
+@case("reduce_compute")
+def reduce_compute(ctx):
+    """Compute + shared memory, 64x64 pixels per 16x16 work group."""
+    return _reduce_case(ctx, "COMPUTE", 64)
+
+
+@case("reduce_compute_tile32")
+def reduce_compute_tile32(ctx):
+    """Compute + shared memory, 32x32 pixels per 16x16 work group."""
+    return _reduce_case(ctx, "COMPUTE", 32)
+
+
+def _chain(ctx, settings, sync=False):
+    from hdribl_addon.gpu import shader_lib as sl
+    from hdribl_addon.gpu.post import PostChain
+
+    tex = ctx.texture()
+    chain = PostChain()
+    chain.sync_timing = sync
+
+    def run():
+        disp, st = chain.run(tex, settings, 0.0)
+        _finish(chain._fb)
+        return disp, st
+
+    ms, (disp, st) = ctx.time(run)
+    return ms, sl.read_texture(disp), st
+
+
+def _reference(ctx, s, st):
+    from hdribl_addon.core import bloom, luminance, tonemap
+
+    img = ctx.frame()
+    lum = luminance.frame_stats(img) if s.exposure_mode == "AUTO" else None
+    lw_ref = lum.log_avg if lum else s.key_base / st.exposure
+    b = bloom.bloom_reference(img, lw_ref, st.exposure, s) if s.use_bloom else None
+    return tonemap.combine(img, st.exposure, s, b)
+
+
+def _errors(disp, ref):
+    d = disp[..., :3].astype(np.float64)
+    rel = np.abs(d - ref) / np.maximum(np.abs(ref), 1e-3)
+    return dict(median_rel_err=float(np.median(rel)), p999_rel_err=float(np.percentile(rel, 99.9)),
+                max_abs_err=float(np.abs(d - ref).max()))
+
+
+@case("post_chain")
+def post_chain(ctx):
+    """Reduction + exposure + bloom (5 levels, 9 taps) + vignette + Reinhard RGB, AUTO."""
+    from hdribl_addon.core.post_settings import PostSettings
+
+    s = PostSettings(use_vignette=True)
+    ms, disp, st = _chain(ctx, s)
+    t = time.perf_counter()
+    ref = _reference(ctx, s, st)
+    ref_ms = (time.perf_counter() - t) * 1e3
+    return dict(ms=ms, ref_ms=ref_ms, **_errors(disp, ref), exposure_stops=st.exposure_stops,
+                bloom_energy=st.bloom_energy)
+
+
+@case("post_passes")
+def post_passes(ctx):
+    """The same chain with every pass finished before its clock stops: per-pass times."""
+    from hdribl_addon.core.post_settings import PostSettings
+
+    ms, _, st = _chain(ctx, PostSettings(use_vignette=True), sync=True)
+    return dict(ms=ms, ref_ms=None, pass_ms={k: round(v, 2) for k, v in st.pass_ms.items()})
+
+
+@case("tonemap_only")
+def tonemap_only(ctx):
+    """MANUAL exposure, no bloom: the final pass alone (no reduction runs)."""
+    from hdribl_addon.core.post_settings import PostSettings
+
+    s = PostSettings(exposure_mode="MANUAL", exposure=-2.0, use_bloom=False, use_vignette=True)
+    ms, disp, st = _chain(ctx, s)
+    t = time.perf_counter()
+    ref = _reference(ctx, s, st)
+    ref_ms = (time.perf_counter() - t) * 1e3
+    return dict(ms=ms, ref_ms=ref_ms, **_errors(disp, ref), passes=st.passes)
+
+
+def _blur_case(ctx, linear):
+    from hdribl_addon.core import bloom
+    from hdribl_addon.gpu import shader_lib as sl
+    from hdribl_addon.gpu.post_bloom import BloomChain
+
+    tex = ctx.texture()
+    ch = BloomChain()
+    ch.linear = linear
+    ch.targets(tex.width, tex.height, 1)
+    ch.prefilter(tex, 0.0, 0.0, 0.0)
+    lv1 = sl.read_texture(ch.levels[0]["tex"])[..., :3].astype(np.float64)
+
+    def run():
+        ch.prefilter(tex, 0.0, 0.0, 0.0)
+        ch.blur_level(0, 9)
+        _finish(ch.levels[0]["fb"])
+
+    ms_all, _ = ctx.time(run)
+    ms_pre, _ = ctx.time(lambda: (ch.prefilter(tex, 0.0, 0.0, 0.0), _finish(ch.levels[0]["fb"])))
+    ch.prefilter(tex, 0.0, 0.0, 0.0)
+    ch.blur_level(0, 9)
+    got = sl.read_texture(ch.levels[0]["tex"])[..., :3]
+    t = time.perf_counter()
+    ref = bloom.blur_separable(lv1, 9)
+    ref_ms = (time.perf_counter() - t) * 1e3
+    rel = np.abs(got - ref) / np.maximum(np.abs(ref), 1e-6)
+    return dict(ms=ms_all - ms_pre, ref_ms=ref_ms, max_rel_err=float(rel.max()),
+                median_rel_err=float(np.median(rel)), size=list(ch.levels[0]["size"]))
+
+
+@case("bloom_blur_texel")
+def bloom_blur_texel(ctx):
+    """Level-1 (half-res) 9-tap binomial blur, x + y, 9 texelFetch per pass."""
+    return _blur_case(ctx, False)
+
+
+@case("bloom_blur_linear")
+def bloom_blur_linear(ctx):
+    """The same with bilinear pair fetches (5 per pass)."""
+    return _blur_case(ctx, True)
+
+
+@case("bloom_vs_gaussian", gpu=False)
+def bloom_vs_gaussian(ctx):
+    """fp64: impulse response of each chain level (9 taps) vs the Gaussian of equal variance."""
+    from hdribl_addon.core import bloom
+
+    n = 1024
+    out = {}
+    t = time.perf_counter()
+    for off in (0, 1):  # the chain is not shift-invariant: two impulse positions
+        img = np.zeros((n, n, 1))
+        img[n // 2 + off, n // 2 + off] = 1.0
+        levels = bloom.chain(bloom.downsample_box(img), 6, 9)
+        for k in range(6):
+            wts = np.zeros(6)
+            wts[k] = 1.0
+            resp = bloom.upsample_bilinear(bloom.combine_levels(levels, wts), 1, n, n)
+            sigma, err = bloom.gaussian_fit_error(resp)
+            key = f"level{k + 1}"
+            prev = out.get(key, (0, 0))
+            out[key] = (round(sigma, 2), round(max(err, prev[1]), 4))
+        resp = bloom.upsample_bilinear(bloom.combine_levels(levels, bloom.level_weights(6)), 1, n, n)
+        out[f"mixture_sum_{off}"] = round(float(resp.sum()), 6)
+    return dict(ms=None, ref_ms=(time.perf_counter() - t) * 1e3, sigma_px_and_rel_l2_err=out)
+
+
+@case("exposure_curve")
+def exposure_curve(ctx):
+    """A 256x128 view pans from the ground (dark) to the sun of 'sunset' in 1 s and stays
+    there, at 30 fps: target (eq. 4) and adapted (eq. 5-6) exposure per 0.1 s, in stops."""
+    import gpu
+
+    from hdribl_addon.core.post_settings import PostSettings
+    from hdribl_addon.gpu import shader_lib as sl
+    from hdribl_addon.gpu.post import PostChain
+
+    img = ctx.frame()
+    h, w = img.shape[:2]
+    sun = np.unravel_index(np.argmax(img.sum(-1)), (h, w))
+    vw, vh = 256, 128
+    chain = PostChain()
+    s = PostSettings(use_bloom=False)
+    fps, curve = 30, []
+    tex = gpu.types.GPUTexture((vw, vh), format="RGBA32F")
+    for i in range(int(3.0 * fps) + 1):
+        t = i / fps
+        f = min(max(t - 0.5, 0.0), 1.0)  # pan during 0.5 .. 1.5 s
+        cy = int(round((h - vh // 2 - 1) * (1 - f) + sun[0] * f))
+        y0 = min(max(cy - vh // 2, 0), h - vh)
+        x0 = min(max(sun[1] - vw // 2, 0), w - vw)
+        rgba = np.ones((vh, vw, 4), np.float32)
+        rgba[..., :3] = img[y0:y0 + vh, x0:x0 + vw]
+        buf, keep = sl.float_buffer(rgba)
+        tex = gpu.types.GPUTexture((vw, vh), format="RGBA32F", data=buf)
+        _, st = chain.run(tex, s, 0.0 if i == 0 else 1.0 / fps)
+        if i % 3 == 0:
+            curve.append((round(t, 2), round(st.target_stops, 3), round(st.exposure_stops, 3)))
+    return dict(ms=None, ref_ms=None, curve_t_target_exposure=curve)
+
+
+# --- runner -----------------------------------------------------------------------------------
+def _run_gpu(jobs):
+    """Run ``jobs()`` inside render() of a registered engine; returns its result."""
+    import bpy
+
+    box = {}
+
+    class BenchEngine(bpy.types.RenderEngine):
+        bl_idname = "HDRIBL_BENCH"
+        bl_label = "hdribl bench"
+        bl_use_gpu_context = True
+
+        def render(self, depsgraph):
+            try:
+                box["result"] = jobs()
+            except Exception as exc:  # reported by the caller
+                box["error"] = exc
+
+    bpy.utils.register_class(BenchEngine)
+    scene = bpy.context.scene
+    scene.render.engine = BenchEngine.bl_idname
+    scene.render.resolution_x = scene.render.resolution_y = 4
+    scene.render.resolution_percentage = 100
+    try:
+        bpy.ops.render.render()
+    finally:
+        bpy.utils.unregister_class(BenchEngine)
+    if "error" in box:
+        raise box["error"]
+    return box["result"]
+
+
+def main(argv=None) -> int:
+    if argv is None:
+        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", action="append", help="case name (repeatable); default: all")
+    ap.add_argument("--size", default="1920x1080")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", help="write the results here")
+    ap.add_argument("--list", action="store_true")
+    a = ap.parse_args(argv)
+    if a.list:
+        for name, (fn, gpu) in CASES.items():
+            print(f"{name:24s} {'gpu' if gpu else 'cpu'}  {(fn.__doc__ or '').strip()}")
+        return 0
+    names = a.case or list(CASES)
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        print(f"unknown case(s): {', '.join(unknown)}; --list shows them", file=sys.stderr)
+        return 2
+    w, h = (int(x) for x in a.size.lower().split("x"))
+    ctx = Ctx(w, h, a.repeat)
+
+    def run_cases(gpu_flag):
+        out = {}
+        for n in names:
+            fn, g = CASES[n]
+            if g == gpu_flag:
+                r = fn(ctx)
+                if r.get("ms") and r.get("ref_ms"):
+                    r["speedup"] = r["ref_ms"] / r["ms"]
+                out[n] = r
+        return out
+
+    results = run_cases(False)
+    if any(CASES[n][1] for n in names):
+        results.update(_run_gpu(lambda: run_cases(True)))
+    results = {n: results[n] for n in names}
+    for n, r in results.items():
+        print(f"{n}: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.items()))
+    if a.json:
+        with open(a.json, "w", encoding="utf-8") as f:
+            json.dump(dict(size=[w, h], results=results), f, indent=1, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

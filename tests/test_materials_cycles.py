@@ -1,0 +1,164 @@
+"""Ground truth: the HDRIBL scene-linear HDR pass against Cycles on the same Blender scene
+(tests/cycles_reference.py: unit UV sphere 128 x 64 at the origin, 50 mm camera at (0, -4, 0)
+looking +Y, a world with one of Blender's bundled CC0 HDRIs), compared on sphere pixels away
+from the silhouette (inside radius 0.9 of the projected disc).
+
+Acceptance (issue 4): mirror median relative error ≤ 2.5 %; diffuse mean ratio within 1 % and
+per-pixel mean relative error ≤ 3 %. Glass: HDRIBL's single refraction (the refracted ray
+looks the probe up directly) against Cycles' full path (two refractions, internal bounces):
+the error is reported and only checked to be finite and plausible.
+
+Cycles cost (2-core llvmpipe machine, 96 x 96): mirror 1 spp (the point-sampling pixel filter
+makes a sharp reflection deterministic) ~0.3 s each; diffuse 256 spp ~3 s each (noise ~1 %
+per pixel, ~0.05 % on the mean); glass 128 spp ~2 s.
+"""
+from __future__ import annotations
+
+import time
+
+import bpy
+import numpy as np
+import pytest
+
+import cycles_reference as cr
+
+SIZE = 96
+SAMPLES = {"MIRROR": 1, "DIFFUSE": 256, "GLASS": 128}
+CASES = [("MIRROR", "courtyard.exr"), ("MIRROR", "sunset.exr"),
+         ("DIFFUSE", "forest.exr"), ("DIFFUSE", "city.exr"), ("GLASS", "interior.exr")]
+CYCLES_SECONDS: dict = {}
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+def _hdribl_render(scene, irradiance="SH9"):
+    """The HDRIBL HDR pass of ``scene`` through bpy.ops.render.render, with the probe's
+    irradiance method ``irradiance`` (scene.hdribl.irradiance once that property exists;
+    until then the bridge's ProbeRequest is patched for this one render)."""
+    import dataclasses
+
+    from hdribl_addon import scene as bridge
+
+    if hasattr(scene.hdribl, "irradiance"):
+        scene.hdribl.irradiance = irradiance
+        return _hdribl_render_plain(scene)
+    original = bridge.probe_request
+    bridge.probe_request = lambda sc: dataclasses.replace(original(sc), irradiance=irradiance)
+    try:
+        return _hdribl_render_plain(scene)
+    finally:
+        bridge.probe_request = original
+
+
+def _hdribl_render_plain(scene):
+    from hdribl_addon import frames
+
+    r = scene.render
+    saved = r.engine
+    r.engine = "HDRIBL"
+    s = scene.hdribl
+    s.exposure_mode, s.exposure, s.tonemap = "MANUAL", 0.0, "NONE"
+    s.use_bloom = s.use_vignette = False
+    s.storage, s.cube_size = "FP32", 1024
+    frames.capture_images(True)
+    n = frames.frame_count()
+    try:
+        bpy.ops.render.render(scene=scene.name)
+    finally:
+        r.engine = saved
+    assert frames.frame_count() == n + 1, "HDRIBL render produced no frame"
+    return np.asarray(frames.last_frame().hdr, np.float64)
+
+
+def render_cases(cases):
+    """(material, hdri) -> (hdribl HDR, Cycles), rows bottom-up, both (SIZE, SIZE, 4)."""
+    previous = bpy.context.window.scene if bpy.context.window else None
+    out = {}
+    for material, hdri in cases:
+        scene = cr.make_sphere_world_scene(cr.bundled_hdri(hdri), material, SIZE, SIZE)
+        sphere, = [o for o in scene.objects if o.type == "MESH"]
+        assert sphere.active_material.hdribl.brdf == material
+        t0 = time.perf_counter()
+        ref = cr.render_cycles_reference(scene, SAMPLES[material], SIZE, SIZE).astype(np.float64)
+        CYCLES_SECONDS[(material, hdri)] = time.perf_counter() - t0
+        if material == "DIFFUSE":
+            # one Cycles reference, both irradiance methods of the probe
+            out[(material, hdri)] = (_hdribl_render(scene, "CONVOLUTION"), ref)
+            out[("DIFFUSE_SH9", hdri)] = (_hdribl_render(scene, "SH9"), ref)
+        else:
+            out[(material, hdri)] = (_hdribl_render(scene), ref)
+        # the next make_sphere_world_scene removes this scene and its objects
+    if previous is not None:
+        bpy.context.window.scene = previous
+    print("Cycles seconds:", {f"{m}/{h}": round(t, 2) for (m, h), t in CYCLES_SECONDS.items()},
+          "total", round(sum(CYCLES_SECONDS.values()), 2))
+    return out
+
+
+@pytest.fixture(scope="module")
+def renders(addon):
+    return render_cases(CASES)
+
+
+def _inner():
+    return ~cr.sphere_miss_mask(cr.camera_ray_dirs(SIZE, SIZE), radius=0.9)
+
+
+def _errors(ours, ref):
+    m = _inner()
+    a, b = ours[..., :3][m], ref[..., :3][m]
+    rel = np.abs(a - b).sum(-1) / np.maximum(b.sum(-1), 1e-6)
+    ratio = (a @ LUMA).sum() / (b @ LUMA).sum()
+    return rel, ratio, int(m.sum())
+
+
+@pytest.mark.parametrize("hdri", [h for m, h in CASES if m == "MIRROR"])
+def test_mirror_matches_cycles(renders, hdri):
+    ours, ref = renders[("MIRROR", hdri)]
+    assert np.isfinite(ours).all()
+    rel, ratio, count = _errors(ours, ref)
+    assert count > 2000
+    print(f"MIRROR {hdri}: median rel err {np.median(rel):.4f}, mean {rel.mean():.4f}, ratio {ratio:.4f}")
+    assert np.median(rel) <= 0.025
+
+
+@pytest.mark.parametrize("hdri", [h for m, h in CASES if m == "DIFFUSE"])
+def test_diffuse_matches_cycles(renders, hdri):
+    """The report's diffuse map (irradiance cube indexed by the normal, 'CONVOLUTION'):
+    the issue's acceptance, mean ratio within 1 %, per-pixel mean relative error ≤ 3 %
+    (Cycles' own noise at 256 spp is ~1 % per pixel, ~0.8 % mean absolute)."""
+    ours, ref = renders[("DIFFUSE", hdri)]
+    assert np.isfinite(ours).all()
+    rel, ratio, count = _errors(ours, ref)
+    assert count > 2000
+    print(f"DIFFUSE/CONVOLUTION {hdri}: mean ratio {ratio:.4f}, per-pixel mean rel err "
+          f"{rel.mean():.4f}, median {np.median(rel):.4f}")
+    assert abs(ratio - 1.0) <= 0.01
+    assert rel.mean() <= 0.03
+
+
+@pytest.mark.parametrize("hdri", [h for m, h in CASES if m == "DIFFUSE"])
+def test_diffuse_sh9_against_cycles(renders, hdri):
+    """SH9 irradiance (the default: 9 coefficients, deringed like Filament), same reference.
+    Order-2 SH cannot follow a sharp sun (R&H 2001: ~1 % average, < 5 % max on their probes;
+    the deringing window adds more): measured per-pixel mean 3.0 % (forest), 4.3 % (city),
+    so the per-pixel bound here is 6 %, not the issue's 3 %. The mean is still kept: ≤ 1 %."""
+    ours, ref = renders[("DIFFUSE_SH9", hdri)]
+    assert np.isfinite(ours).all()
+    rel, ratio, _ = _errors(ours, ref)
+    print(f"DIFFUSE/SH9 {hdri}: mean ratio {ratio:.4f}, per-pixel mean rel err {rel.mean():.4f}, "
+          f"median {np.median(rel):.4f}, max {rel.max():.4f}")
+    assert abs(ratio - 1.0) <= 0.01
+    assert rel.mean() <= 0.06
+
+
+def test_glass_plausible_against_cycles(renders):
+    """Not an equality: one refraction vs. Cycles' two (the sphere acts as a lens and the
+    image behind it is flipped), so per-pixel errors are large by design; the brightness
+    overall must agree to within a factor 2 and nothing may be negative or non-finite."""
+    (ours, ref), = [v for (m, _), v in renders.items() if m == "GLASS"]
+    assert np.isfinite(ours).all() and (ours[..., :3] >= 0.0).all()
+    rel, ratio, _ = _errors(ours, ref)
+    print(f"GLASS: median rel err {np.median(rel):.4f}, mean {rel.mean():.4f}, ratio {ratio:.4f}")
+    assert 0.5 < ratio < 2.0
+    assert np.isfinite(rel).all()
+

@@ -1,0 +1,172 @@
+"""The bridge on real Blender scenes: modifiers, material slots, collection and geometry-node
+instances, negative scale, orthographic cameras, resolution percentage and render border."""
+from __future__ import annotations
+
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+from hdribl_addon.core import cubemap, probe_io
+from hdribl_addon.core.scene_data import sphere_hits
+
+W, H = 120, 90
+
+
+def _base(hdri):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -4.0, 0.0), (math.pi / 2, 0.0, 0.0)
+    scene.camera = cam
+    scene.render.engine = "HDRIBL"
+    scene.render.resolution_x, scene.render.resolution_y = W, H
+    scene.render.resolution_percentage = 100
+    s = scene.hdribl
+    s.probe = hdri
+    s.exposure_mode, s.exposure, s.tonemap = "MANUAL", 0.0, "NONE"
+    s.use_bloom = s.use_vignette = False
+    s.cube_size = 1024  # the latlong -> cube -> pixel resampling then stays < 0.1 % (test_slice_gpu)
+    return scene
+
+
+def _mat(name, brdf="MIRROR", color=(1.0, 1.0, 1.0)):
+    m = bpy.data.materials.new(name)
+    m.hdribl.brdf = brdf
+    m.hdribl.color = color
+    return m
+
+
+def _render():
+    from hdribl_addon import frames
+
+    frames.capture_images(True)
+    n = frames.frame_count()
+    bpy.ops.render.render()
+    assert frames.frame_count() == n + 1, "no frame rendered"
+    return frames.last_frame()
+
+
+def _mirror_reference(res, hdri, center=(0.0, 0.0, 0.0)):
+    o, d = res.camera.rays()
+    hit, _, n, cos_view = sphere_hits(o, d, center)
+    r = d - 2.0 * (d * n).sum(-1, keepdims=True) * n
+    img = probe_io.load_probe(hdri).pixels
+    ref = cubemap.sample_equirect(img, np.where(hit[..., None], r, d))
+    return ref, hit & (cos_view > 0.3), ~hit
+
+
+def _rel(a, b):
+    return np.abs(a - b).sum(-1) / np.maximum(np.abs(b).sum(-1), 1e-6)
+
+
+def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
+    from hdribl_addon import scene as bridge
+
+    _base(bundled_hdris[0])
+    # a cube with a subdivision modifier and three material slots
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(-1.5, 0, 0))
+    cube = bpy.context.object
+    cube.modifiers.new("subsurf", "SUBSURF").levels = 1
+    for i, brdf in enumerate(("MIRROR", "DIFFUSE", "GLASS")):
+        cube.data.materials.append(_mat(f"slot{i}", brdf))
+    for poly in cube.data.polygons:
+        poly.material_index = poly.index % 3
+    # a collection instanced twice
+    coll = bpy.data.collections.new("Src")
+    bpy.ops.mesh.primitive_ico_sphere_add(radius=0.3)
+    ico = bpy.context.object
+    for c in ico.users_collection:
+        c.objects.unlink(ico)
+    coll.objects.link(ico)
+    for x in (0.5, 1.5):
+        e = bpy.data.objects.new(f"inst{x}", None)
+        e.instance_type, e.instance_collection = "COLLECTION", coll
+        e.location = (x, 0, 0)
+        bpy.context.scene.collection.objects.link(e)
+    # geometry-node instances: 4 monkeys on the corners of a plane
+    bpy.ops.mesh.primitive_plane_add(size=2.0, location=(0, 0, -2))
+    plane = bpy.context.object
+    mod = plane.modifiers.new("gn", "NODES")
+    tree = bpy.data.node_groups.new("inst", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    gin, gout = tree.nodes.new("NodeGroupInput"), tree.nodes.new("NodeGroupOutput")
+    iop = tree.nodes.new("GeometryNodeInstanceOnPoints")
+    monkey = tree.nodes.new("GeometryNodeMeshIcoSphere")
+    tree.links.new(gin.outputs[0], iop.inputs["Points"])
+    tree.links.new(monkey.outputs["Mesh"], iop.inputs["Instance"])
+    tree.links.new(iop.outputs["Instances"], gout.inputs[0])
+    mod.node_group = tree
+
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    b = bridge.SceneBridge()
+    meshes, instances = b.geometry(depsgraph)
+    cube_keys = [k for k in meshes if k.startswith("Cube|")]
+    assert len(cube_keys) == 1
+    cube_mesh = meshes[cube_keys[0]]
+    assert len(cube_mesh.positions) == 24 * 2 * 3  # subsurf level 1: 24 quads -> 48 triangles
+    assert [r[0] for r in cube_mesh.ranges] == [0, 1, 2]
+    assert sum(r[2] for r in cube_mesh.ranges) == len(cube_mesh.positions)
+    ico_inst = [i for i in instances if i.mesh_key.startswith("Icosphere|")]
+    assert len(ico_inst) == 2 and ico_inst[0].mesh_key == ico_inst[1].mesh_key  # one GPU buffer
+    xs = sorted(i.matrix[0, 3] for i in ico_inst)
+    assert xs == pytest.approx([0.5, 1.5])
+    gn = [i for i in instances if abs(i.matrix[2, 3] + 2.0) < 1e-6 and abs(i.matrix[0, 3]) > 0.5]
+    assert len(gn) == 4 and len({i.mesh_key for i in gn}) == 1
+    assert b.extractions == len(meshes)
+    cube_inst = [i for i in instances if i.mesh_key == cube_keys[0]][0]
+    assert [m.brdf for m in cube_inst.materials] == ["MIRROR", "DIFFUSE", "GLASS"]
+    # normals are unit length and the render is finite
+    assert np.allclose(np.linalg.norm(cube_mesh.normals, axis=-1), 1.0, atol=1e-4)
+    res = _render()
+    assert np.isfinite(res.hdr).all() and np.isfinite(res.display).all()
+
+
+@pytest.mark.parametrize("ortho,scale", [(False, (-1.0, 1.0, 1.0)), (True, (1.0, 1.0, 1.0))])
+def test_mirror_sphere_with_negative_scale_and_ortho_camera(addon, bundled_hdris, ortho, scale):
+    hdri = [p for p in bundled_hdris if "city" in p][0]
+    scene = _base(hdri)
+    if ortho:
+        scene.camera.data.type = "ORTHO"
+        scene.camera.data.ortho_scale = 3.0
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=128, ring_count=64, radius=1.0)
+    bpy.ops.object.shade_smooth()
+    sph = bpy.context.object
+    sph.scale = scale
+    sph.data.materials.append(_mat("Mirror"))
+    res = _render()
+    ref, inner, bg = _mirror_reference(res, hdri)
+    err = _rel(res.hdr[..., :3].astype(np.float64), ref)
+    assert inner.sum() > 500
+    assert np.median(err[inner]) < 0.025, np.median(err[inner])
+    assert np.median(err[bg]) < 0.005
+
+
+def test_resolution_percentage_lens_shift_and_border(addon, bundled_hdris):
+    hdri = [p for p in bundled_hdris if "city" in p][0]
+    scene = _base(hdri)
+    scene.render.resolution_percentage = 50
+    scene.camera.data.shift_x = 0.2
+    scene.camera.data.sensor_fit = "VERTICAL"
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=128, ring_count=64, radius=1.0)
+    bpy.ops.object.shade_smooth()
+    bpy.context.object.data.materials.append(_mat("Mirror"))
+    res = _render()
+    w, h = W // 2, H // 2
+    assert res.hdr.shape == (h, w, 4)
+    ref, inner, bg = _mirror_reference(res, hdri)
+    err = _rel(res.hdr[..., :3].astype(np.float64), ref)
+    assert np.median(err[inner]) < 0.03 and np.median(err[bg]) < 0.005
+    # a render border crops the result to the border's pixels, the same pixels as the full frame
+    scene.render.use_border = True
+    scene.render.use_crop_to_border = True
+    scene.render.border_min_x, scene.render.border_max_x = 0.25, 0.75
+    scene.render.border_min_y, scene.render.border_max_y = 0.5, 1.0
+    cropped = _render()
+    x0, x1 = math.floor(0.25 * w), math.floor(0.75 * w)  # Blender truncates the border edges
+    y0, y1 = math.floor(0.5 * h), h
+    assert cropped.hdr.shape == (y1 - y0, x1 - x0, 4)
+    assert np.array_equal(cropped.hdr, res.hdr[y0:y1, x0:x1])
