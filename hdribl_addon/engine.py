@@ -172,7 +172,7 @@ class HDRIBLRenderEngine(bpy.types.RenderEngine):
         draw_texture_2d(tex, (0, 0), region.width, region.height)
         self.unbind_display_space_shader()
         gpu.state.blend_set("NONE")
-        if stats.get("adapting"):
+        if stats.get("post", {}).get("adapting"):
             self.tag_redraw()  # exposure still moving towards its target
 
 

@@ -70,6 +70,38 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         max=2048,
         update=_tag_redraw,
     )
+    probe_layout: EnumProperty(
+        name="Probe Layout",
+        description="How the probe image maps to directions (Automatic: from the aspect ratio and file name)",
+        items=(
+            ("AUTO", "Automatic", "2:1 latitude-longitude, 4:3 / 3:4 crosses, square mirror ball, *_px files six faces"),
+            ("LATLONG", "Latitude-Longitude", "Equirectangular, as Blender's Environment Texture reads it"),
+            ("ANGULAR", "Angular Map", "Debevec light probe: radius proportional to the angle from the centre (-Y)"),
+            ("MIRROR_BALL", "Mirror Ball", "Chrome ball seen from -Y, as Blender's Mirror Ball projection reads it"),
+            ("VCROSS", "Vertical Cross", "Cube faces in a 3:4 vertical cross (Y-up faces, -Z rotated 180 degrees)"),
+            ("HCROSS", "Horizontal Cross", "Cube faces in a 4:3 horizontal cross (Y-up faces)"),
+            ("FACES", "Six Face Files", "Six files named *_px, *_nx, *_py, *_ny, *_pz, *_nz (or posx..., right/left...)"),
+        ),
+        default="AUTO",
+        update=_tag_redraw,
+    )
+    probe_rotation: FloatProperty(
+        name="Probe Rotation",
+        description="Rotation of the probe about the vertical axis (added to the World's Mapping rotation)",
+        subtype="ANGLE",
+        default=0.0,
+        update=_tag_redraw,
+    )
+    irradiance: EnumProperty(
+        name="Irradiance",
+        description="How diffuse and porcelain materials get the probe's irradiance",
+        items=(
+            ("SH9", "Spherical Harmonics", "Nine coefficients (Ramamoorthi and Hanrahan), windowed so they are never negative; fast"),
+            ("CONVOLUTION", "Convolution Cube", "The report's cosine-convolved cube map (16 texels per face); more accurate under a sun"),
+        ),
+        default="SH9",
+        update=_tag_redraw,
+    )
     # --- exposure and tone mapping ---------------------------------------------------------
     exposure_mode: EnumProperty(
         name="Exposure",

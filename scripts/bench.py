@@ -317,6 +317,13 @@ def _run_gpu(jobs):
     return box["result"]
 
 
+# probe cases (cube storage formats, irradiance, caching) live in scripts/bench_probe.py
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_probe  # noqa: E402
+
+bench_probe.register(case)
+
+
 def main(argv=None) -> int:
     if argv is None:
         argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]

@@ -75,3 +75,19 @@ def test_spheres_demo_shows_four_distinct_materials(addon, bundled_hdris):
     for a, b in itertools.combinations(means, 2):
         d = np.abs(means[a] - means[b]).sum() / (means[a] + means[b]).sum()
         assert d > 0.02, (a, b, d)
+
+
+def test_exact_fresnel_setting_reaches_the_pipeline(addon):
+    """material.hdribl.use_exact_fresnel -> MaterialData (scene.py copies every field it has a
+    property for); default Schlick."""
+    from hdribl_addon import scene as bridge
+
+    mat = bpy.data.materials.new("hdribl_exact_fresnel")
+    mat.hdribl.brdf = "GLASS"
+    assert bridge.material_data(mat).use_exact_fresnel is False
+    mat.hdribl.use_exact_fresnel = True
+    mat.hdribl.ior = 1.33
+    data = bridge.material_data(mat)
+    assert (data.brdf, data.use_exact_fresnel) == ("GLASS", True)
+    assert abs(data.ior - 1.33) < 1e-6
+    bpy.data.materials.remove(mat)

@@ -25,7 +25,7 @@ def _camera(eye=(0.0, -4.0, 0.0), target=(0.0, 0.0, 0.0), fov=np.radians(50)):
                       width=W, height=H)
 
 
-def _render(path, camera, materials, radius=1.0):
+def _render(path, camera, materials, radius=1.0, matrix=None):
     """Render one sphere per material (one frame each, one Pipeline); returns the HDR images,
     the probe's latlong and its SH9 irradiance coefficients (None if no diffuse material)."""
     from hdribl_addon.gpu.pipeline import Pipeline
@@ -38,7 +38,7 @@ def _render(path, camera, materials, radius=1.0):
                           post=PostSettings(exposure_mode="MANUAL", exposure=0.0, tonemap="NONE",
                                             use_bloom=False, use_vignette=False),
                           meshes={sphere.key: sphere},
-                          instances=[InstanceData(sphere.key, np.eye(4), (mat,))])
+                          instances=[InstanceData(sphere.key, np.eye(4) if matrix is None else matrix, (mat,))])
         out.append(pipe.render(frame, read_display=False).hdr[..., :3].astype(np.float64))
     probe = pipe.probes.get(ProbeRequest(path=path, cube_size=CUBE))
     coeffs = None if getattr(probe, "irradiance_data", None) is None else np.asarray(probe.irradiance_data["coeffs"], np.float64)
@@ -197,3 +197,18 @@ def test_porcelain_energy_and_limits(gpu_run, courtyard):
     centre = hit & (cos_view > 0.98)
     f = fresnel.schlick(cos_view[centre], 1.0, 1.5)[:, None]
     np.testing.assert_allclose(black[centre], f * mirror[centre], rtol=1e-3, atol=1e-6)
+
+
+def test_negative_scale_keeps_inside_and_outside(gpu_run, courtyard):
+    """A mirrored instance (scale x = -1, so the winding flips) of the symmetric UV sphere
+    renders like the plain one, for glass seen from outside and from inside: the side is
+    decided from the geometric normal oriented by the outward stored normal, not from winding."""
+    flip = np.diag([-1.0, 1.0, 1.0, 1.0])
+    glass = [MaterialData("GLASS", TINT, 1.5)]
+    for cam, radius in ((_camera(), 1.0),
+                        (_camera(eye=(0.0, -1.5, 0.2), target=(1.0, -1.2, 0.4), fov=np.radians(90)), 2.0)):
+        plain = gpu_run(_render, courtyard, cam, glass, radius)[0][0]
+        mirrored = gpu_run(_render, courtyard, cam, glass, radius, flip)[0][0]
+        hit, _, _, _ = _geometry(cam, radius)
+        err = _rel(mirrored[hit], plain[hit])
+        assert np.median(err) < 1e-3, np.median(err)

@@ -72,6 +72,14 @@ class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
                 box.label(text=w, icon="ERROR")
 
 
+def _props(layout, owner, names) -> None:
+    """Draw the properties of ``names`` that ``owner`` has (settings added by later versions
+    appear without touching the panels)."""
+    for name in names:
+        if hasattr(owner, name):
+            layout.prop(owner, name)
+
+
 class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
     bl_label = "Exposure and Tone Mapping"
     bl_context = "render"
@@ -85,41 +93,61 @@ class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
         if s.exposure_mode == "MANUAL":
             layout.prop(s, "exposure")
         else:
-            for name in ("key_base", "exposure_min", "exposure_max", "adaptation_speed_up",
-                         "adaptation_speed_down", "use_percentiles", "percentile_low", "percentile_high"):
-                if hasattr(s, name):
-                    layout.prop(s, name)
+            layout.prop(s, "exposure", text="Compensation")
+            col = layout.column()
+            _props(col, s, ("key_base", "exposure_min", "exposure_max"))
+            _props(col, s, ("use_percentiles",))
+            if getattr(s, "use_percentiles", False):
+                _props(col, s, ("percentile_low", "percentile_high"))
+            _props(col, s, ("use_adaptation",))
+            if getattr(s, "use_adaptation", False):
+                sub = layout.column()
+                _props(sub, s, ("adapt_speed_up", "adapt_speed_down", "adapt_delay"))
         layout.prop(s, "tonemap")
         last = frames.last_frame()
-        if last is not None and "exposure" in last.stats:
-            import math
+        post = last.stats.get("post") if last is not None else None
+        if post:
+            box = layout.box()
+            box.label(text=f"Last frame: exposure {post.get('exposure_stops', 0.0):+.2f} stops"
+                      + (f", target {post['target_stops']:+.2f}" if post.get("target_stops") is not None else ""),
+                      icon="INFO")
+            if post.get("lw") is not None:
+                box.label(text=f"Log-average {post['lw']:.4g}, min {post.get('lmin', 0):.3g}, max {post.get('lmax', 0):.4g}")
 
-            ex = last.stats["exposure"]
-            stops = math.log2(ex) if ex > 0 else float("-inf")
-            layout.label(text=f"Last frame exposure: {stops:+.2f} stops", icon="INFO")
 
-
-class RENDER_PT_hdribl_effects(HDRIBLPanel, bpy.types.Panel):
-    bl_label = "Effects"
+class RENDER_PT_hdribl_bloom(HDRIBLPanel, bpy.types.Panel):
+    bl_label = "Bloom"
     bl_context = "render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.hdribl, "use_bloom", text="")
 
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
         s = context.scene.hdribl
-        layout.prop(s, "use_bloom")
-        if s.use_bloom:
-            col = layout.column()
-            for name in ("bloom_threshold", "bloom_softness", "bloom_intensity", "bloom_levels"):
-                if hasattr(s, name):
-                    col.prop(s, name)
-        layout.prop(s, "use_vignette")
-        if s.use_vignette:
-            col = layout.column()
-            for name in ("vignette_strength", "vignette_radius", "vignette_softness"):
-                if hasattr(s, name):
-                    col.prop(s, name)
+        layout.active = s.use_bloom
+        _props(layout, s, ("bloom_threshold", "bloom_softness", "bloom_intensity", "bloom_levels",
+                           "bloom_falloff", "bloom_taps"))
+
+
+class RENDER_PT_hdribl_vignette(HDRIBLPanel, bpy.types.Panel):
+    bl_label = "Vignette"
+    bl_context = "render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.hdribl, "use_vignette", text="")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hdribl
+        layout.active = s.use_vignette
+        _props(layout, s, ("vignette_strength", "vignette_radius", "vignette_softness"))
 
 
 class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
@@ -139,11 +167,12 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
         layout.prop(m, "color")
         if m.brdf in {"GLASS", "PORCELAIN"}:
             layout.prop(m, "ior")
-        if hasattr(m, "use_exact_fresnel") and m.brdf == "GLASS":
+        if hasattr(m, "use_exact_fresnel") and m.brdf in {"GLASS", "PORCELAIN"}:
             layout.prop(m, "use_exact_fresnel")
 
 
-classes = (RENDER_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_effects, MATERIAL_PT_hdribl)
+classes = (RENDER_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
+           MATERIAL_PT_hdribl)
 
 
 def register():

@@ -1,0 +1,116 @@
+"""Probe cases of scripts/bench.py: 1024 x 512 EXR -> 256² cube + SH9 irradiance, per storage.
+
+    python scripts/bench.py --case probe_FP32 probe_RGBE8 ...   (bench.py calls register())
+
+Each case reports, for its storage format: ``cold_ms`` (empty memory and disk caches: decode,
+hash, disk write, GPU cube build, SH9, GPU finished), ``disk_ms`` (new memory cache, warm disk
+cache: what a second Blender session pays), ``cached_ms`` (same ProbeCache: what a second
+frame pays), ``convolution_ms`` (the convolution cube instead of SH9, cold), GPU memory, and
+errors of probe_radiance at 8192 random directions against FP32 and against the fp64 latlong
+lookup (at 256² the latter is dominated by resampling, the same for every format).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import tempfile
+import time
+
+import numpy as np
+
+STORAGES = ("FP32", "FP16", "RGBE16", "RGBE8")
+PROBE = "sunset.exr"
+CUBE = 256
+
+
+def _probe_path() -> str:
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    p = os.path.join(here, "probes", PROBE)
+    if os.path.isfile(p):
+        return p
+    import bpy
+
+    return os.path.join(bpy.utils.system_resource("DATAFILES", path="studiolights/world"), PROBE)
+
+
+def _rel(a, b):
+    return np.abs(a - b).sum(-1) / np.maximum(np.abs(b).sum(-1), 1e-6)
+
+
+def probe_case(ctx, storage: str, repeat: int | None = None) -> dict:
+    from hdribl_addon.core import cubemap, probe_io, probe_store, rgbe
+    from hdribl_addon.core.scene_data import ProbeRequest
+    from hdribl_addon.gpu import probe_gpu
+
+    path = _probe_path()
+    req = ProbeRequest(path=path, storage=storage, cube_size=CUBE)
+    one = np.array([[0.0, 0.0, 1.0]])
+    old = os.environ.get("HDRIBL_CACHE_DIR")
+    tmp = tempfile.mkdtemp(prefix="hdribl_bench_")
+    repeat = repeat or getattr(ctx, "repeat", 5)
+
+    def build(cache, method="SH9"):
+        p = cache.get(req)
+        p.ensure_irradiance(method)
+        probe_gpu.evaluate(p, one, irradiance=True)  # finishes the GPU work
+        return p
+
+    def cold(method="SH9"):
+        d = tempfile.mkdtemp(dir=tmp)
+        os.environ["HDRIBL_CACHE_DIR"] = d
+        probe_store._hash_memo.clear()
+        t = time.perf_counter()
+        build(probe_gpu.ProbeCache(), method)
+        return (time.perf_counter() - t) * 1e3
+
+    def timed(fn):
+        fn()  # warm-up (shader compilation)
+        return statistics.median(fn() for _ in range(repeat))
+
+    try:
+        cold_ms = timed(cold)
+        conv_ms = timed(lambda: cold("CONVOLUTION"))
+        os.environ["HDRIBL_CACHE_DIR"] = os.path.join(tmp, "warm")
+        build(probe_gpu.ProbeCache())
+
+        def disk():
+            t = time.perf_counter()
+            build(probe_gpu.ProbeCache())
+            return (time.perf_counter() - t) * 1e3
+
+        disk_ms = timed(disk)
+        mem = probe_gpu.ProbeCache()
+        probe = build(mem)
+
+        def cached():
+            t = time.perf_counter()
+            p = mem.get(req)
+            p.ensure_irradiance("SH9")
+            return (time.perf_counter() - t) * 1e3
+
+        cached_ms = timed(cached)
+        d = cubemap.normalize(np.random.default_rng(5).normal(size=(8192, 3)))
+        got = probe_gpu.evaluate(probe, d).astype(np.float64)
+        fp32 = probe_gpu.evaluate(build(probe_gpu.ProbeCache()) if storage == "FP32" else
+                                  probe_gpu.ProbeCache().get(ProbeRequest(path=path, cube_size=CUBE)), d).astype(np.float64)
+        ref = cubemap.sample_equirect(probe_io.load_probe(path).pixels, d)
+        e32, eref = _rel(got, fp32), _rel(got, ref)
+        info = probe.info
+    finally:
+        if old is None:
+            os.environ.pop("HDRIBL_CACHE_DIR", None)
+        else:
+            os.environ["HDRIBL_CACHE_DIR"] = old
+        shutil.rmtree(tmp, ignore_errors=True)
+    return dict(ms=cold_ms, cold_ms=cold_ms, disk_ms=disk_ms, cached_ms=cached_ms, convolution_cold_ms=conv_ms,
+                cube_bytes=rgbe.cube_bytes(CUBE, storage), memory_bytes=info["memory_bytes"],
+                err_vs_fp32_median=float(np.median(e32)), err_vs_fp32_max=float(e32.max()),
+                err_vs_fp64_median=float(np.median(eref)), err_vs_fp64_p99=float(np.percentile(eref, 99)),
+                sh9_error=info["irradiance"]["error"]["sh9_windowed"])
+
+
+def register(case) -> None:
+    """Add the probe cases to bench.py's registry (``case(name, gpu=True)`` decorator)."""
+    for st in STORAGES:
+        case(f"probe_{st}", gpu=True)(lambda ctx, st=st: probe_case(ctx, st))
