@@ -163,6 +163,30 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         soft_max=20.0,
         update=_tag_redraw,
     )
+    use_percentiles: BoolProperty(
+        name="Robust Range",
+        description="Take the darkest and brightest luminance of the automatic key (eq. 3) as percentiles of a luminance histogram, so a single sun pixel or firefly does not set the key; off uses the frame's minimum and maximum as the report does",
+        default=True,
+        update=_tag_redraw,
+    )
+    percentile_low: FloatProperty(
+        name="Low Percentile",
+        description="Percentile of the frame's luminance used as the darkest value of the automatic key",
+        default=1.0,
+        min=0.0,
+        max=50.0,
+        subtype="PERCENTAGE",
+        update=_tag_redraw,
+    )
+    percentile_high: FloatProperty(
+        name="High Percentile",
+        description="Percentile of the frame's luminance used as the brightest value of the automatic key",
+        default=99.0,
+        min=50.0,
+        max=100.0,
+        subtype="PERCENTAGE",
+        update=_tag_redraw,
+    )
     use_adaptation: BoolProperty(
         name="Adaptation",
         description="Let the automatic exposure follow the frame over time (eq. 5 and 6) instead of jumping to it",

@@ -5,9 +5,11 @@ viewport can skip re-extracting meshes that did not change (it counts extraction
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import os
-from dataclasses import fields
+import tempfile
+from dataclasses import dataclass, fields
 
 import bpy
 import numpy as np
@@ -37,50 +39,87 @@ def default_probe_path() -> str:
     return os.path.join(bpy.utils.system_resource("DATAFILES", path="studiolights/world"), DEFAULT_PROBE_NAME)
 
 
-def world_environment(scene) -> tuple[str, float] | None:
-    """(absolute path, Z rotation in radians) of the World's Environment Texture, if any.
+@dataclass(frozen=True)
+class WorldEnvironment:
+    """What the World's Environment Texture says about the probe."""
 
-    The rotation is the Z rotation of a Mapping node feeding the texture's Vector input.
+    path: str
+    rotation: float  # radians about Z, in hdribl's convention (lookup = Rz(rotation) d)
+    layout: str  # LATLONG or MIRROR_BALL (the node's projection)
+
+
+def _packed_image_path(image) -> str:
+    """A packed image written once to the cache folder (OpenImageIO reads files)."""
+    data = image.packed_file.data
+    digest = hashlib.sha256(data).hexdigest()[:20]
+    ext = os.path.splitext(image.filepath)[1] or (".exr" if image.file_format == "OPEN_EXR" else ".hdr")
+    folder = os.path.join(tempfile.gettempdir(), "hdribl_packed")
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, digest + ext)
+    if not os.path.isfile(path):
+        with open(path + ".tmp", "wb") as f:
+            f.write(data)
+        os.replace(path + ".tmp", path)
+    return path
+
+
+def world_environment(scene) -> WorldEnvironment | None:
+    """The World's Environment Texture (the first one with an image file), if any.
+
+    A Mapping node feeding its Vector input contributes its Z rotation (X/Y rotation,
+    location and scale are not modelled): 'POINT'/'VECTOR' mappings rotate the lookup vector
+    by +Z, 'TEXTURE' mappings by the inverse. Packed images are read from a copy on disk.
     """
     world = scene.world
     if world is None or world.node_tree is None:
         return None
     for node in world.node_tree.nodes:
-        if node.type == "TEX_ENVIRONMENT" and node.image is not None:
-            path = bpy.path.abspath(node.image.filepath, library=node.image.library)
-            if not path or not os.path.isfile(path):
-                continue
-            rot = 0.0
-            vec = node.inputs.get("Vector")
-            if vec is not None and vec.is_linked:
-                src = vec.links[0].from_node
-                if src.type == "MAPPING":
-                    r = src.inputs.get("Rotation")
-                    if r is not None and not r.is_linked:
-                        rot = float(r.default_value[2])
-            return os.path.normpath(path), rot
+        if node.type != "TEX_ENVIRONMENT" or node.image is None:
+            continue
+        image = node.image
+        if image.packed_file is not None:
+            path = _packed_image_path(image)
+        else:
+            path = bpy.path.abspath(image.filepath, library=image.library)
+        if not path or not os.path.isfile(path):
+            continue
+        rot = 0.0
+        vec = node.inputs.get("Vector")
+        if vec is not None and vec.is_linked:
+            src = vec.links[0].from_node
+            if src.type == "MAPPING":
+                r = src.inputs.get("Rotation")
+                if r is not None and not r.is_linked:
+                    rot = float(r.default_value[2])
+                    if src.vector_type == "TEXTURE":
+                        rot = -rot
+        layout = "MIRROR_BALL" if node.projection == "MIRROR_BALL" else "LATLONG"
+        return WorldEnvironment(os.path.normpath(path), rot, layout)
     return None
 
 
 def probe_request(scene) -> ProbeRequest:
+    """Which probe the scene asks for: ``scene.hdribl.probe``, else the World's Environment
+    Texture (its projection and Mapping rotation included), else the shipped default."""
     s = scene.hdribl
     rotation = float(getattr(s, "probe_rotation", 0.0))
+    layout = getattr(s, "probe_layout", "AUTO")
     if s.probe:
         path = bpy.path.abspath(s.probe)
     else:
         env = world_environment(scene)
         if env is not None:
-            path, world_rot = env
-            rotation += world_rot
+            path = env.path
+            rotation += env.rotation
+            if layout == "AUTO":
+                layout = env.layout
         else:
             path = default_probe_path()
     kwargs = {}
-    for name in ("layout", "irradiance"):
-        prop = "probe_layout" if name == "layout" else name
-        if hasattr(s, prop) and name in ProbeRequest.__dataclass_fields__:
-            kwargs[name] = getattr(s, prop)
+    if hasattr(s, "irradiance") and "irradiance" in ProbeRequest.__dataclass_fields__:
+        kwargs["irradiance"] = s.irradiance
     return ProbeRequest(path=os.path.normpath(path), storage=s.storage, cube_size=int(s.cube_size),
-                        rotation=rotation, **kwargs)
+                        rotation=rotation, layout=layout, **kwargs)
 
 
 # --- settings and materials ------------------------------------------------------------------

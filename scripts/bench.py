@@ -114,6 +114,29 @@ def reduce_compute_tile32(ctx):
     return _reduce_case(ctx, "COMPUTE", 32)
 
 
+@case("histogram")
+def histogram(ctx):
+    """Log2-luminance histogram (512 bins, compute + shared atomics) -> 1 % / 99 % key range,
+    vs np.percentile of the same luminance; the fragment reduction timed in the same run."""
+    from hdribl_addon.core import luminance
+    from hdribl_addon.gpu.post_histogram import Histogram
+    from hdribl_addon.gpu.post_reduce import Reduction
+
+    tex = ctx.texture()
+    hist, red = Histogram(), Reduction("FRAGMENT")
+    ms, got = ctx.time(lambda: hist.run(tex))
+    red_ms, st = ctx.time(lambda: red.run(tex))
+    t = time.perf_counter()
+    p1, p99 = luminance.percentiles(ctx.frame(), 1.0, 99.0)
+    ref_ms = (time.perf_counter() - t) * 1e3
+    lo, hi = luminance.robust_range(st, got, 1.0, 99.0)
+    ref_hist = luminance.histogram(ctx.frame())
+    return dict(ms=ms, ref_ms=ref_ms, reduction_ms=red_ms, bins=luminance.HIST_BINS,
+                p1_err_stops=abs(float(np.log2(lo / p1))), p99_err_stops=abs(float(np.log2(hi / p99))),
+                bin_stops=(luminance.HIST_LOG2_MAX - luminance.HIST_LOG2_MIN) / luminance.HIST_BINS,
+                pixels_in_other_bin=int(np.abs(got - ref_hist).sum() // 2))
+
+
 def _chain(ctx, settings, sync=False):
     from hdribl_addon.gpu import shader_lib as sl
     from hdribl_addon.gpu.post import PostChain

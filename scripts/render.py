@@ -103,7 +103,6 @@ def run(args) -> int:
 
     addon = _load_addon()
     frames = _sub(addon, "frames")
-    probe_io = _sub(addon, "core.probe_io")
     bridge = _sub(addon, "scene")
 
     if args.blend:
@@ -149,12 +148,7 @@ def run(args) -> int:
     if scene.camera is None:
         raise CLIError("the scene has no active camera")
 
-    # check the probe up front: a bad probe must not produce a black image
     req = bridge.probe_request(scene)
-    try:
-        probe_io.load_probe(req.path)
-    except probe_io.ProbeError as exc:
-        raise CLIError(str(exc)) from None
 
     out = os.path.abspath(args.output)
     os.makedirs(os.path.dirname(out) or ".", exist_ok=True)
@@ -167,7 +161,11 @@ def run(args) -> int:
     scene.render.use_file_extension = False
     frames.capture_images(bool(args.hdr_output))
     before = frames.frame_count()
-    bpy.ops.render.render(write_still=True)
+    try:
+        bpy.ops.render.render(write_still=True)
+    except RuntimeError as exc:  # the engine's report({'ERROR'}): a bad probe, no camera, ...
+        message = str(exc).strip().splitlines()[-1] if str(exc).strip() else "render failed"
+        raise CLIError(message.removeprefix("Error: ").removeprefix("HDR IBL: ")) from None
     if frames.frame_count() == before:
         raise CLIError("the engine produced no frame (see the messages above)")
     last = frames.last_frame()

@@ -111,3 +111,42 @@ def test_missing_probe_reports_error_and_writes_nothing(addon, bundled_hdris, tm
     with pytest.raises(RuntimeError, match="HDR IBL"):
         bpy.ops.render.render()
     assert frames.frame_count() == n
+
+
+@pytest.mark.parametrize("size", [(1, 1), (7, 3), (3, 2)])
+def test_tiny_frames_are_finite_with_every_effect(addon, bundled_hdris, size):
+    scene = _scene([p for p in bundled_hdris if "sunset" in p][0])
+    # Blender's smallest resolution is 4 x 4: reach 1 x 1 etc. through the percentage
+    scene.render.resolution_x, scene.render.resolution_y = size[0] * 4, size[1] * 4
+    scene.render.resolution_percentage = 25
+    s = scene.hdribl
+    s.exposure_mode, s.tonemap, s.use_bloom, s.use_vignette = "AUTO", "REINHARD_RGB", True, True
+    s.cube_size = 64
+    res = _render(scene)
+    assert res.display.shape == (size[1], size[0], 4)
+    assert np.isfinite(res.display).all() and np.isfinite(res.hdr).all()
+    assert (res.display[..., :3] >= 0).all() and (res.display[..., :3] <= 1.0).all()
+    assert np.isfinite(res.stats["exposure"]) and res.stats["exposure"] > 0
+
+
+def test_world_environment_mapping_projection_and_packed_image(addon, bundled_hdris):
+    from hdribl_addon import scene as bridge
+
+    hdri = [p for p in bundled_hdris if "forest" in p][0]
+    scene = _scene(hdri, mirror_sphere=False, rotation_z=0.7)
+    req = bridge.probe_request(scene)
+    assert req.path == os.path.normpath(hdri) and req.rotation == pytest.approx(0.7) and req.layout == "LATLONG"
+    nt = scene.world.node_tree
+    mapping = next(n for n in nt.nodes if n.type == "MAPPING")
+    mapping.vector_type = "TEXTURE"  # inverse transform: the opposite rotation
+    assert bridge.probe_request(scene).rotation == pytest.approx(-0.7)
+    env = next(n for n in nt.nodes if n.type == "TEX_ENVIRONMENT")
+    env.projection = "MIRROR_BALL"
+    assert bridge.probe_request(scene).layout == "MIRROR_BALL"
+    scene.hdribl.probe_rotation = 0.2  # the engine's own rotation adds to the World's
+    assert bridge.probe_request(scene).rotation == pytest.approx(-0.5)
+    env.image.pack()
+    packed = bridge.probe_request(scene).path
+    assert packed != os.path.normpath(hdri) and open(packed, "rb").read() == open(hdri, "rb").read()
+    scene.hdribl.probe = hdri  # an explicit probe wins over the World
+    assert bridge.probe_request(scene).layout == "AUTO"

@@ -103,6 +103,8 @@ def test_hard_frame_full_chain_is_finite_and_sensible(gpu_run, name):
     assert (disp[..., :3] >= 0).all() and (disp[..., :3] <= 1).all()
     assert np.isfinite(st.exposure) and s.exposure_min <= st.exposure_stops <= s.exposure_max
     ref = luminance.frame_stats(img)
+    # default key range: 1 % / 99 % percentiles (fp64 histogram of the same frame)
+    ref = luminance.robust_stats(ref, luminance.histogram(img), s.percentile_low, s.percentile_high)
     _, stops = exposure.target_exposure(ref, s.key_base, s.exposure_min, s.exposure_max)
     assert st.exposure_stops == pytest.approx(stops, abs=1e-4)
     if name == "constant":  # a uniform frame maps its luminance to the key: 0.37 * 1.2/0.37
@@ -110,6 +112,7 @@ def test_hard_frame_full_chain_is_finite_and_sensible(gpu_run, name):
         assert st.alpha == pytest.approx(s.key_base)
     if name == "single_1e6":  # one sun pixel does not blow the frame: the rest stays visible
         assert np.median(disp[..., 1]) > 0.05
+        assert st.alpha == pytest.approx(s.key_base)  # nor set the key (percentiles)
 
 
 def test_4k_frame(gpu_run):
@@ -179,10 +182,10 @@ def test_frame_graph_runs_only_needed_passes(gpu_run):
     img = np.full((8, 8, 3), 0.5)
     (_, manual), = gpu_run(_post, img, PostSettings(exposure_mode="MANUAL", use_bloom=False))
     assert manual.passes == ["exposure", "final"]
-    (_, auto), = gpu_run(_post, img, PostSettings(use_bloom=False))
+    (_, auto), = gpu_run(_post, img, PostSettings(use_bloom=False, use_percentiles=False))
     assert auto.passes == ["luminance", "exposure", "final"]
     (_, full), = gpu_run(_post, img, PostSettings(bloom_levels=3))
-    assert full.passes[:3] == ["luminance", "exposure", "bloom_prefilter"]
+    assert full.passes[:4] == ["luminance", "histogram", "exposure", "bloom_prefilter"]
     assert "bloom_blur3" in full.passes and "bloom_blur4" not in full.passes
     assert set(full.passes) == set(full.pass_ms)
     assert set(full.as_dict()) >= {"exposure", "pass_ms", "lmin", "lmax", "lw", "alpha", "target_stops",

@@ -73,3 +73,104 @@ def frame_stats(rgb) -> LumStats:
     rgb = np.asarray(rgb)
     s, lo, hi, n = partials(rgb)
     return finalize(s, lo, hi, n, rgb.shape[0] * rgb.shape[1])
+
+
+# --- robust key range: percentiles from a log2-luminance histogram ----------------------------
+# Eq. (3) with the frame's Lmin / Lmax lets one sun pixel (or one firefly) set the key. The
+# robust option takes Lmin / Lmax as the low / high percentiles of the luminance instead
+# (Banterle's HDR Toolbox: 1st / 99th), estimated from a histogram so only HIST_BINS numbers
+# leave the GPU (gpu/post_histogram.py; shaders/post_histogram_comp.glsl mirrors hist_bin).
+#
+# Population: the pixels the reduction's Lmin uses - finite luminance, > 0 (black is skipped as
+# in Reinhard's code). Bins: HIST_BINS equal bins of log2 L over [HIST_LOG2_MIN, HIST_LOG2_MAX)
+# (2^-20 .. 2^20, 40 stops); L outside is counted in the first / last bin. The estimate
+# interpolates the CDF linearly in log2 L inside the bin holding rank p/100 * n, so its error is
+# below one bin width (40 / 512 = 0.078 stops, 5.6 % in L) for values inside the range
+# (measured on the bundled HDRIs: ~0.01 stops, see tests/test_hdr_percentiles.py); it is then
+# clamped to the frame's true [Lmin, Lmax] from the reduction, which also makes values beyond
+# the range exact at the clamp.
+HIST_BINS = 512
+HIST_LOG2_MIN = -20.0
+HIST_LOG2_MAX = 20.0
+
+
+def _key_population(rgb) -> np.ndarray:
+    """Luminance (fp64, flat) of the pixels Lmin / Lmax are taken over: finite and > 0."""
+    raw = luminance(rgb)
+    ok = np.isfinite(raw)
+    lum = np.maximum(np.asarray(rgb, np.float64)[..., :3], 0.0) @ np.asarray(REC709)
+    lum = lum[ok]
+    return lum[lum > 0.0]
+
+
+def hist_bin(lum, bins: int = HIST_BINS, lo: float = HIST_LOG2_MIN, hi: float = HIST_LOG2_MAX):
+    """Bin index of positive luminance ``lum``: floor((log2 L - lo) / (hi - lo) * bins), clamped."""
+    x = (np.log2(np.asarray(lum, np.float64)) - lo) / (hi - lo) * bins
+    return np.clip(np.floor(x), 0, bins - 1).astype(np.int64)
+
+
+def histogram(rgb, bins: int = HIST_BINS, lo: float = HIST_LOG2_MIN, hi: float = HIST_LOG2_MAX) -> np.ndarray:
+    """fp64 reference of the GPU histogram: counts of the key population per log2 bin."""
+    return np.bincount(hist_bin(_key_population(rgb), bins, lo, hi), minlength=bins).astype(np.float64)
+
+
+def _percentile_position(hist, p: float) -> tuple[int, float] | None:
+    """(bin, fraction inside it) of rank c = p/100 * n in a histogram; None if empty."""
+    h = np.maximum(np.asarray(hist, np.float64), 0.0)
+    n = h.sum()
+    if not n > 0:
+        return None
+    c = min(max(float(p), 0.0), 100.0) / 100.0 * n
+    cum = np.cumsum(h)
+    b = min(int(np.searchsorted(cum, c, side="left")), h.size - 1)
+    while h[b] <= 0.0 and b + 1 < h.size:  # c = 0 lands before the first occupied bin
+        b += 1
+    below = cum[b] - h[b]
+    return b, (min(max((c - below) / h[b], 0.0), 1.0) if h[b] > 0 else 0.5)
+
+
+def histogram_percentile(hist, p: float, lo: float = HIST_LOG2_MIN, hi: float = HIST_LOG2_MAX) -> float | None:
+    """Luminance at percentile ``p`` (0..100) of a log2 histogram: the bin holding rank
+    c = p/100 * n, linear in log2 L inside it. None for an empty histogram."""
+    pos = _percentile_position(hist, p)
+    if pos is None:
+        return None
+    b, f = pos
+    return float(2.0 ** (lo + (b + f) * (hi - lo) / np.asarray(hist).size))
+
+
+def percentiles(rgb, low: float, high: float) -> tuple[float, float] | None:
+    """fp64 exact reference: np.percentile (linear) of the key population; None if empty."""
+    lum = _key_population(rgb)
+    if lum.size == 0:
+        return None
+    a, b = np.percentile(lum, [low, high])
+    return float(a), float(b)
+
+
+def robust_range(stats: LumStats, hist, low: float = 1.0, high: float = 99.0,
+                 lo: float = HIST_LOG2_MIN, hi: float = HIST_LOG2_MAX) -> tuple[float, float]:
+    """(Lmin, Lmax) for eq. (3): the histogram's ``low`` / ``high`` percentiles clamped to the
+    frame's [Lmin, Lmax] (ordered). An empty histogram (black or all-invalid frame) keeps the
+    reduction's values, whose limits core/exposure.auto_key already defines."""
+    a, b = sorted((float(low), float(high)))
+    pa = histogram_percentile(hist, a, lo, hi) if hist is not None else None
+    pb = histogram_percentile(hist, b, lo, hi) if hist is not None else None
+    if pa is None or pb is None:
+        return stats.lmin, stats.lmax
+    if _percentile_position(hist, a)[0] == _percentile_position(hist, b)[0]:
+        # both ranks in one bin: the frame is uniform to less than a bin (0.078 stops) between
+        # the percentiles, but the in-bin interpolation would spread them over the bin and make
+        # eq. (3)'s ratio (2 lg Lw - lg Lmin - lg Lmax) / (lg Lmax - lg Lmin) ~ noise / noise;
+        # take eq. (3)'s uniform-frame limit instead (one value -> alpha = key_base)
+        pa = pb = float(np.sqrt(pa * pb))
+    lmin, lmax = min(stats.lmin, stats.lmax), max(stats.lmin, stats.lmax)
+    pa = min(max(pa, lmin), lmax)
+    pb = min(max(pb, pa), lmax)
+    return pa, pb
+
+
+def robust_stats(stats: LumStats, hist, low: float = 1.0, high: float = 99.0) -> LumStats:
+    """``stats`` with Lmin / Lmax replaced by :func:`robust_range` (Lw, counts unchanged)."""
+    lmin, lmax = robust_range(stats, hist, low, high)
+    return LumStats(lmin, lmax, stats.log_avg, stats.valid, stats.invalid)

@@ -18,6 +18,14 @@ class PostSettings:
     key_base: float = 1.2
     exposure_min: float = -10.0  # stops, clamp of the automatic exposure
     exposure_max: float = 10.0  # stops
+    # robust key range: Lmin / Lmax of eq. (3) as the low / high luminance percentiles of a GPU
+    # log2 histogram (core/luminance.py robust_range) instead of the frame's min / max. On by
+    # default: with min / max one sun pixel or firefly sets Lmax, so the key (and the exposure)
+    # of a whole view jumps when a speck enters it; 1 % / 99 % are the values of Banterle's HDR
+    # Toolbox. Off = the seed's literal eq. (3).
+    use_percentiles: bool = True
+    percentile_low: float = 1.0  # %: Lmin of eq. (3)
+    percentile_high: float = 99.0  # %: Lmax of eq. (3)
     # --- temporal adaptation (eq. 5-6, made time-based) ----------------------------------------
     use_adaptation: bool = True
     # rate constants in 1/s of the step ratio 1 - 2^(-speed dt); 4.56/s = the seed's 0.1 per

@@ -2,6 +2,7 @@
 
 Frame graph (gpu/post_graph.py), passes culled by what the display needs:
     luminance   GPU reduction -> Lmin, Lmax, Lw (4 floats read back)  [AUTO, or bloom in AUTO]
+    histogram   GPU log2-luminance histogram (512 floats read back)   [AUTO and use_percentiles]
     exposure    CPU: key (eq. 3), target (eq. 4), adaptation (eq. 5-6) [always, trivial]
     bloom_*     prefilter (bright-pass + Karis) -> blur/down per level  [use_bloom]
     bloom_energy  reads the smallest level (a few hundred texels)         [use_bloom]
@@ -21,10 +22,12 @@ from ..core import bloom as core_bloom
 from ..core import exposure as core_exposure
 from ..core.luminance import LumStats
 from ..core.post_settings import PostSettings
+from ..core import luminance as core_luminance
 from . import post_reduce
 from . import shader_lib as sl
 from .post_bloom import BloomChain
 from .post_graph import FrameGraph, Pass
+from .post_histogram import Histogram
 
 MAX_BLOOM_LEVELS = 6
 
@@ -56,8 +59,10 @@ class PostStats:
     exposure_stops: float = 0.0  # log2(exposure)
     target_stops: float | None = None  # eq. (4) target of this frame, before adaptation (AUTO)
     alpha: float | None = None  # key of eq. (3) (AUTO)
-    lmin: float | None = None
-    lmax: float | None = None
+    lmin: float | None = None  # Lmin used by eq. (3): low percentile, or the frame's min
+    lmax: float | None = None  # Lmax used by eq. (3): high percentile, or the frame's max
+    frame_lmin: float | None = None  # smallest positive luminance of the frame (reduction)
+    frame_lmax: float | None = None  # largest luminance of the frame (reduction)
     lw: float | None = None  # log-average luminance
     valid_fraction: float | None = None  # pixels with finite luminance
     bloom_energy: float | None = None  # mean scene-linear luminance added by the bloom
@@ -75,6 +80,7 @@ class PostChain:
     def __init__(self, reduction: str = post_reduce.DEFAULT):
         self.reduction = post_reduce.Reduction(reduction)
         self.bloom = BloomChain()
+        self.histogram = Histogram()
         self.adaptation = core_exposure.Adaptation()
         self.sync_timing = False  # True: finish each pass before timing it (bench)
         self._size = None
@@ -106,10 +112,19 @@ class PostChain:
             res["lum"] = self.reduction.run(hdr)
 
         passes.append(Pass("luminance", ("hdr",), ("lum",), luminance))
+        robust = auto and bool(s.use_percentiles)
+
+        def histogram(res):
+            res["hist"] = self.histogram.run(res["hdr"])
+
+        passes.append(Pass("histogram", ("hdr",), ("hist",), histogram))
 
         def exposure(res):
             if auto:
                 st: LumStats = res["lum"]
+                stats.frame_lmin, stats.frame_lmax = st.lmin, st.lmax
+                if robust:
+                    st = core_luminance.robust_stats(st, res["hist"], s.percentile_low, s.percentile_high)
                 alpha, target = core_exposure.target_exposure(st, s.key_base, s.exposure_min, s.exposure_max)
                 if s.use_adaptation:
                     stops = self.adaptation.step(target, dt, s.adapt_speed_up, s.adapt_speed_down, s.adapt_delay)
@@ -129,7 +144,8 @@ class PostChain:
             if not auto:
                 res["lw_ref"] = s.key_base / res["exposure"]
 
-        passes.append(Pass("exposure", ("lum",) if auto else (), ("exposure", "lw_ref"), exposure))
+        exposure_reads = (("lum", "hist") if robust else ("lum",)) if auto else ()
+        passes.append(Pass("exposure", exposure_reads, ("exposure", "lw_ref"), exposure))
 
         if nlev:
             def prefilter(res):

@@ -81,6 +81,27 @@ def _upload_rgba32f(rgb: np.ndarray):
     return tex
 
 
+_declared: dict = {}
+
+
+def _declares_sampler(sh, name: str) -> bool:
+    """Whether ``sh`` (compiled by shader_lib.shader) declares sampler ``name``.
+
+    ``GPUShader.uniform_sampler`` does not check the name: binding a sampler a shader lacks
+    binds slot -1 and can crash Blender, so look it up in the shader's spec instead. Shaders
+    are cached for the process, so their ids are stable."""
+    key = (id(sh), name)
+    hit = _declared.get(key)
+    if hit is None:
+        hit = False
+        for spec, (s, _info) in sl._shader_cache.items():
+            if s is sh:
+                hit = any(n == name for _slot, _typ, n in spec.samplers)
+                break
+        _declared[key] = hit
+    return hit
+
+
 class GPUProbe:
     """A probe's radiance cube and (on demand) its diffuse irradiance."""
 
@@ -140,11 +161,8 @@ class GPUProbe:
         """Bind the probe's textures to a shader built with PROBE_SAMPLERS (and, if it was
         built, the irradiance to one with IRRADIANCE_SAMPLERS)."""
         sh.uniform_sampler("env", self.cube)
-        if self.irr is not None:
-            try:
-                sh.uniform_sampler("irr", self.irr)
-            except ValueError:  # this shader does not read the irradiance
-                pass
+        if self.irr is not None and _declares_sampler(sh, "irr"):
+            sh.uniform_sampler("irr", self.irr)
 
     @property
     def memory_bytes(self) -> int:

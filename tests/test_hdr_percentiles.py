@@ -1,0 +1,120 @@
+"""Robust key range: Lmin / Lmax of eq. (3) as percentiles of a GPU log2-luminance histogram
+(core/luminance.py histogram / histogram_percentile / robust_range; gpu/post_histogram.py)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hdribl_addon.core import exposure, luminance, probe_io
+from hdribl_addon.core.post_settings import PostSettings
+
+from test_hdr_gpu import _hard_frames, _post, _upload
+
+BIN_STOPS = (luminance.HIST_LOG2_MAX - luminance.HIST_LOG2_MIN) / luminance.HIST_BINS
+
+
+def _hist(img):
+    from hdribl_addon.gpu.post_histogram import Histogram
+
+    return Histogram().run(_upload(img))
+
+
+def _stops(a, b):
+    return abs(float(np.log2(a / b)))
+
+
+def test_binned_percentile_is_within_one_bin():
+    rng = np.random.default_rng(11)
+    img = np.exp(rng.normal(-1.0, 2.5, (120, 200, 3)))
+    hist = luminance.histogram(img)
+    exact = luminance.percentiles(img, 1.0, 99.0)
+    for p, ref in zip((1.0, 99.0), exact):
+        est = luminance.histogram_percentile(hist, p)
+        assert _stops(est, ref) < BIN_STOPS
+    # a log-uniform population is linear in log2 L inside every bin: the estimate is ~exact
+    lum = 2.0 ** np.linspace(-8, 8, 100001)
+    grey = np.repeat(lum[:, None], 3, axis=1)[None]
+    h = luminance.histogram(grey)
+    assert _stops(luminance.histogram_percentile(h, 25.0), 2.0 ** -4) < 1e-3
+    assert luminance.histogram_percentile(np.zeros(luminance.HIST_BINS), 50.0) is None
+
+
+@pytest.fixture(scope="module")
+def real_frames(bundled_hdris):
+    keep = ("city", "interior", "studio")  # sun peaks ~3e4, a dim interior, a 2e-6 floor
+    return {n: probe_io.load_probe(p).pixels.astype(np.float32) for p in bundled_hdris
+            if (n := p.split("/")[-1].split(".")[0]) in keep}
+
+
+def test_gpu_histogram_and_percentiles_match_fp64_on_real_frames(gpu_run, real_frames):
+    for name, img in real_frames.items():
+        got = gpu_run(_hist, img)
+        ref = luminance.histogram(img)
+        assert got.sum() == ref.sum()  # same population
+        # fp32 vs fp64 log2 moves a few pixels across bin edges (measured <= 14 of 524288)
+        assert np.abs(got - ref).sum() <= 1e-4 * ref.sum(), name
+        st = luminance.frame_stats(img)
+        lo, hi = luminance.robust_range(st, got, 1.0, 99.0)
+        p1, p99 = luminance.percentiles(img, 1.0, 99.0)
+        # measured <= 0.006 stops on the 8 bundled HDRIs; the bound is one bin (0.078 stops)
+        assert _stops(lo, p1) < 0.02 and _stops(hi, p99) < 0.02, (name, lo, p1, hi, p99)
+        assert hi < st.lmax / 100  # the sun / lamps are far above the 99th percentile
+
+
+def _sun_frames():
+    rng = np.random.default_rng(21)
+    base = np.exp(rng.normal(-1.0, 1.0, (90, 160, 3)))
+    sun = base.copy()
+    sun[30, 100] = 1e6
+    return base, sun
+
+
+def test_one_sun_pixel_does_not_set_the_percentile_key(gpu_run):
+    base, sun = _sun_frames()
+    (_, st_base), = gpu_run(_post, base, PostSettings(use_bloom=False))
+    (_, st_sun), = gpu_run(_post, sun, PostSettings(use_bloom=False))
+    (_, st_mm), = gpu_run(_post, sun, PostSettings(use_bloom=False, use_percentiles=False))
+    # percentile key: the sun moves the 99th percentile by one rank of 14400 and Lw by
+    # (ln 1e6 - ln L) / 14400 -> both well under 0.01 stop
+    assert _stops(st_sun.alpha, st_base.alpha) < 0.01
+    assert abs(st_sun.target_stops - st_base.target_stops) < 0.01
+    assert st_sun.lmax < 100 and st_sun.frame_lmax == pytest.approx(1e6, rel=1e-6)
+    # min / max key: Lmax = 1e6 stretches the range, the log-average sits low in it
+    ref = luminance.frame_stats(sun)
+    alpha_mm = exposure.auto_key(ref.log_avg, ref.lmin, ref.lmax, 1.2)
+    assert st_mm.alpha == pytest.approx(alpha_mm, rel=1e-4)
+    assert st_mm.lmax == pytest.approx(1e6, rel=1e-6)
+    assert np.log2(st_sun.alpha / st_mm.alpha) > 0.5  # the sun darkens the min/max key a lot
+    # both match the fp64 path (GPU histogram vs numpy histogram of the same frame)
+    rob = luminance.robust_stats(ref, luminance.histogram(sun), 1.0, 99.0)
+    assert st_sun.target_stops == pytest.approx(exposure.target_exposure(rob, 1.2)[1], abs=1e-3)
+
+
+@pytest.mark.parametrize("name", ["black", "constant", "single_1e6", "half_nan", "inf_negative", "1x1", "7x3"])
+def test_hard_frames_do_not_poison_the_histogram(gpu_run, name):
+    img = _hard_frames()[name]
+    got = gpu_run(_hist, img)
+    ref = luminance.histogram(img)
+    # NaN / Inf / <= 0 left out: same population; fp32 log2 may move a pixel across a bin edge
+    assert np.isfinite(got).all() and got.sum() == ref.sum()
+    assert np.abs(got - ref).sum() <= 2 + 1e-3 * ref.sum()
+    st = luminance.frame_stats(img)
+    lo, hi = luminance.robust_range(st, got, 1.0, 99.0)
+    assert np.isfinite([lo, hi]).all() and 0 < lo <= hi
+    alpha, stops = exposure.target_exposure(luminance.robust_stats(st, got), 1.2)
+    assert np.isfinite([alpha, stops]).all()
+    if name in ("constant", "single_1e6", "black"):  # uniform (to 1 pixel): the 0/0 limit
+        assert alpha == pytest.approx(1.2)
+    if name == "half_nan":
+        pa, pb = luminance.percentiles(img, 1.0, 99.0)
+        assert _stops(lo, pa) < BIN_STOPS and _stops(hi, pb) < BIN_STOPS
+
+
+def test_histogram_pass_runs_only_for_the_robust_auto_key(gpu_run):
+    img = np.full((8, 8, 3), 0.5)
+    (_, rob), = gpu_run(_post, img, PostSettings(use_bloom=False))
+    assert rob.passes == ["luminance", "histogram", "exposure", "final"]
+    (_, mm), = gpu_run(_post, img, PostSettings(use_bloom=False, use_percentiles=False))
+    assert mm.passes == ["luminance", "exposure", "final"]
+    (_, man), = gpu_run(_post, img, PostSettings(exposure_mode="MANUAL", use_bloom=False))
+    assert man.passes == ["exposure", "final"]
