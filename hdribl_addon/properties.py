@@ -96,10 +96,10 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         name="Irradiance",
         description="How diffuse and porcelain materials get the probe's irradiance",
         items=(
-            ("SH9", "Spherical Harmonics", "Nine coefficients (Ramamoorthi and Hanrahan), windowed so they are never negative; fast"),
-            ("CONVOLUTION", "Convolution Cube", "The report's cosine-convolved cube map (16 texels per face); more accurate under a sun"),
+            ("CONVOLUTION", "Convolution Cube", "The report's cosine-convolved cube map (16 texels per face): 0.2-1 % mean error on the shipped probes"),
+            ("SH9", "Spherical Harmonics", "Nine coefficients (Ramamoorthi and Hanrahan), windowed so they are never negative: faster to build, 2-24 % mean error under a sun"),
         ),
-        default="SH9",
+        default="CONVOLUTION",
         update=_tag_redraw,
     )
     # --- exposure and tone mapping ---------------------------------------------------------

@@ -2,6 +2,7 @@
 
     python scripts/bench.py [--case NAME ...] [--size 1920x1080] [--repeat 5] [--json out.json]
     python scripts/bench.py --list
+    python scripts/bench.py --case eevee_baseline   # opt-in cases run only when named
 
 Runs with the bpy wheel (or ``blender -b --python scripts/bench.py -- ARGS``). GPU cases run
 inside ``render()`` of a registered engine (the only place a GPU context exists headless).
@@ -19,18 +20,22 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
+for _p in (ROOT, os.path.join(ROOT, "scripts")):
+    if _p not in sys.path:
+        sys.path.insert(0, _p)
 
 import numpy as np  # noqa: E402
 
 CASES: dict = {}
+OPT_IN: set = set()  # slow cases, run only when named with --case
 
 
-def case(name: str, gpu: bool = True):
-    """Register a bench case ``fn(ctx) -> dict``."""
+def case(name: str, gpu: bool = True, default: bool = True):
+    """Register a bench case ``fn(ctx) -> dict`` (``default=False``: only run when named)."""
     def deco(fn):
         CASES[name] = (fn, gpu)
+        if not default:
+            OPT_IN.add(name)
         return fn
     return deco
 
@@ -137,13 +142,15 @@ def histogram(ctx):
                 pixels_in_other_bin=int(np.abs(got - ref_hist).sum() // 2))
 
 
-def _chain(ctx, settings, sync=False):
+def _chain(ctx, settings, sync=False, compute_levels=None):
     from hdribl_addon.gpu import shader_lib as sl
     from hdribl_addon.gpu.post import PostChain
 
     tex = ctx.texture()
     chain = PostChain()
     chain.sync_timing = sync
+    if compute_levels is not None:
+        chain.bloom.compute_levels = compute_levels
 
     def run():
         disp, st = chain.run(tex, settings, 0.0)
@@ -185,6 +192,21 @@ def post_chain(ctx):
                 bloom_energy=st.bloom_energy)
 
 
+@case("post_chain_options")
+def post_chain_options(ctx):
+    """post_chain variants in one run: min/max key with fragment blurs (the previous chain),
+    level 1 blurred by the shared-memory compute shader, and the default robust (histogram) key."""
+    from hdribl_addon.core.post_settings import PostSettings
+
+    s = PostSettings(use_vignette=True, use_percentiles=False)
+    ms, disp, st = _chain(ctx, s, compute_levels=0)
+    ms_comp, disp_comp, _ = _chain(ctx, s, compute_levels=1)
+    ms_rob, _, _ = _chain(ctx, PostSettings(use_vignette=True), compute_levels=0)
+    return dict(ms=ms, ref_ms=None, ms_compute_blur1=ms_comp, ms_robust_key=ms_rob,
+                compute_blur1_over_fragment=ms_comp / ms, robust_over_minmax=ms_rob / ms,
+                max_abs_diff_compute_vs_fragment=float(np.abs(disp_comp - disp).max()))
+
+
 @case("post_passes")
 def post_passes(ctx):
     """The same chain with every pass finished before its clock stops: per-pass times."""
@@ -207,7 +229,7 @@ def tonemap_only(ctx):
     return dict(ms=ms, ref_ms=ref_ms, **_errors(disp, ref), passes=st.passes)
 
 
-def _blur_case(ctx, linear):
+def _blur_case(ctx, linear, compute=False):
     from hdribl_addon.core import bloom
     from hdribl_addon.gpu import shader_lib as sl
     from hdribl_addon.gpu.post_bloom import BloomChain
@@ -215,6 +237,7 @@ def _blur_case(ctx, linear):
     tex = ctx.texture()
     ch = BloomChain()
     ch.linear = linear
+    ch.compute_levels = 1 if compute else 0
     ch.targets(tex.width, tex.height, 1)
     ch.prefilter(tex, 0.0, 0.0, 0.0)
     lv1 = sl.read_texture(ch.levels[0]["tex"])[..., :3].astype(np.float64)
@@ -241,6 +264,12 @@ def _blur_case(ctx, linear):
 def bloom_blur_texel(ctx):
     """Level-1 (half-res) 9-tap binomial blur, x + y, 9 texelFetch per pass."""
     return _blur_case(ctx, False)
+
+
+@case("bloom_blur_compute")
+def bloom_blur_compute(ctx):
+    """The same blur in one shared-memory compute dispatch (x and y); off by default (slower here)."""
+    return _blur_case(ctx, False, compute=True)
 
 
 @case("bloom_blur_linear")
@@ -274,10 +303,14 @@ def bloom_vs_gaussian(ctx):
     return dict(ms=None, ref_ms=(time.perf_counter() - t) * 1e3, sigma_px_and_rel_l2_err=out)
 
 
-@case("exposure_curve")
-def exposure_curve(ctx):
-    """A 256x128 view pans from the ground (dark) to the sun of 'sunset' in 1 s and stays
-    there, at 30 fps: target (eq. 4) and adapted (eq. 5-6) exposure per 0.1 s, in stops."""
+PAN = (0.5, 1.5)  # s: the view pans from the dark ground to the sun of 'sunset' in this window
+CURVE_FPS = (24, 60, 144)
+
+
+def exposure_curves(ctx, fps_list=CURVE_FPS, duration=5.0, settings=None):
+    """Exposure vs time as a 256x128 view of the bench frame pans from the ground (dark) up to
+    the sun (bright) during PAN and stays there; one run of the post chain per frame at each
+    frame rate. Returns {fps: [(t, target stops, exposure stops), ...]} (every frame)."""
     import gpu
 
     from hdribl_addon.core.post_settings import PostSettings
@@ -288,24 +321,87 @@ def exposure_curve(ctx):
     h, w = img.shape[:2]
     sun = np.unravel_index(np.argmax(img.sum(-1)), (h, w))
     vw, vh = 256, 128
-    chain = PostChain()
-    s = PostSettings(use_bloom=False)
-    fps, curve = 30, []
-    tex = gpu.types.GPUTexture((vw, vh), format="RGBA32F")
-    for i in range(int(3.0 * fps) + 1):
-        t = i / fps
-        f = min(max(t - 0.5, 0.0), 1.0)  # pan during 0.5 .. 1.5 s
-        cy = int(round((h - vh // 2 - 1) * (1 - f) + sun[0] * f))
-        y0 = min(max(cy - vh // 2, 0), h - vh)
-        x0 = min(max(sun[1] - vw // 2, 0), w - vw)
-        rgba = np.ones((vh, vw, 4), np.float32)
-        rgba[..., :3] = img[y0:y0 + vh, x0:x0 + vw]
-        buf, keep = sl.float_buffer(rgba)
-        tex = gpu.types.GPUTexture((vw, vh), format="RGBA32F", data=buf)
-        _, st = chain.run(tex, s, 0.0 if i == 0 else 1.0 / fps)
-        if i % 3 == 0:
-            curve.append((round(t, 2), round(st.target_stops, 3), round(st.exposure_stops, 3)))
-    return dict(ms=None, ref_ms=None, curve_t_target_exposure=curve)
+    s = settings or PostSettings(use_bloom=False)
+    out = {}
+    for fps in fps_list:
+        chain, curve = PostChain(), []
+        for i in range(int(round(duration * fps)) + 1):
+            t = i / fps
+            f = min(max((t - PAN[0]) / (PAN[1] - PAN[0]), 0.0), 1.0)
+            cy = int(round((h - vh // 2 - 1) * (1 - f) + sun[0] * f))
+            y0 = min(max(cy - vh // 2, 0), h - vh)
+            x0 = min(max(sun[1] - vw // 2, 0), w - vw)
+            rgba = np.ones((vh, vw, 4), np.float32)
+            rgba[..., :3] = img[y0:y0 + vh, x0:x0 + vw]
+            buf, keep = sl.float_buffer(rgba)
+            tex = gpu.types.GPUTexture((vw, vh), format="RGBA32F", data=buf)
+            _, st = chain.run(tex, s, 0.0 if i == 0 else 1.0 / fps)
+            curve.append((t, st.target_stops, st.exposure_stops))
+            del keep
+        out[fps] = curve
+    return out
+
+
+@case("exposure_curve")
+def exposure_curve(ctx):
+    """Pan dark -> bright (0.5..1.5 s) at 24/60/144 fps: target (eq. 4) and adapted (eq. 5-6)
+    exposure in stops every 0.5 s, and the largest gap between frame rates at shared times."""
+    curves = exposure_curves(ctx)
+    samples = {fps: [(round(t, 2), round(a, 3), round(e, 3)) for t, a, e in c
+                     if abs(t * 2 - round(t * 2)) < 1e-9] for fps, c in curves.items()}
+    ref = {round(t * 12): e for t, _, e in curves[144] if abs(t * 12 - round(t * 12)) < 1e-9}
+    gap = {}
+    for fps in (24, 60):  # shared frame times: every 1/12 s; after the pan the targets agree
+        for t, _, e in curves[fps]:
+            k = round(t * 12)
+            if abs(t * 12 - k) < 1e-9 and t >= PAN[1] + 0.5:
+                gap[fps] = max(gap.get(fps, 0.0), abs(e - ref[k]))
+    return dict(ms=None, ref_ms=None, curve_t_target_exposure=samples,
+                max_gap_vs_144fps_after_pan=gap)
+
+
+@case("eevee_baseline", gpu=False, default=False)
+def eevee_baseline(ctx):
+    """Opt-in (~30 s): EEVEE (1 sample) vs HDRIBL's full frame (scene + post + read-back +
+    render result) on demo scene 'default' lit by the bundled 'sunset' HDRI at the bench size;
+    warm medians of ``--repeat`` renders (at most 3) after one warm-up each. HDRIBL's pass
+    times are CPU submission times (the reduction's read-back waits for the scene pass)."""
+    import bpy
+
+    import demo_scenes
+    from hdribl_addon import frames
+
+    sys.path.insert(0, os.path.join(ROOT, "tests"))
+    from cycles_reference import make_world
+
+    if not hasattr(bpy.types.Scene, "hdribl"):
+        import hdribl_addon
+
+        hdribl_addon.register()
+    scene = demo_scenes.build_demo("default", reset_mode="clear")
+    d = bpy.utils.system_resource("DATAFILES", path="studiolights/world")
+    scene.world = make_world(os.path.join(d, "sunset.exr"), name="bench_eevee_world")
+    scene.render.resolution_x, scene.render.resolution_y = ctx.width, ctx.height
+    scene.render.resolution_percentage = 100
+    scene.view_settings.view_transform = "Standard"
+    n = max(1, min(ctx.repeat, 3))
+
+    def timed(engine):
+        scene.render.engine = engine
+        return ctx.time(lambda: bpy.ops.render.render(), n)[0]
+
+    engines = [e.identifier for e in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items]
+    eevee_id = "BLENDER_EEVEE" if "BLENDER_EEVEE" in engines else "BLENDER_EEVEE_NEXT"
+    scene.eevee.taa_render_samples = 1
+    eevee_ms = timed(eevee_id)
+    hdribl_ms = timed("HDRIBL")
+    last = frames.last_frame()
+    return dict(ms=hdribl_ms, ref_ms=None, eevee_ms=eevee_ms, eevee_engine=eevee_id,
+                eevee_over_hdribl=eevee_ms / hdribl_ms, size=[ctx.width, ctx.height],
+                hdribl_pass_ms={k: round(v, 1) for k, v in last.stats.get("pass_ms", {}).items()}
+                if last is not None else None,
+                hdribl_post_pass_ms={k: round(v, 1) for k, v in last.stats["post"]["pass_ms"].items()}
+                if last is not None else None)
 
 
 # --- runner -----------------------------------------------------------------------------------
@@ -359,9 +455,10 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.list:
         for name, (fn, gpu) in CASES.items():
-            print(f"{name:24s} {'gpu' if gpu else 'cpu'}  {(fn.__doc__ or '').strip()}")
+            opt = " (opt-in)" if name in OPT_IN else ""
+            print(f"{name:24s} {'gpu' if gpu else 'cpu'}{opt}  {(fn.__doc__ or '').strip()}")
         return 0
-    names = a.case or list(CASES)
+    names = a.case or [n for n in CASES if n not in OPT_IN]
     unknown = [n for n in names if n not in CASES]
     if unknown:
         print(f"unknown case(s): {', '.join(unknown)}; --list shows them", file=sys.stderr)

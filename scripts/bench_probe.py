@@ -3,7 +3,8 @@
     python scripts/bench.py --case probe_FP32 probe_RGBE8 ...   (bench.py calls register())
 
 Each case reports, for its storage format: ``cold_ms`` (empty memory and disk caches: decode,
-hash, disk write, GPU cube build, SH9, GPU finished), ``disk_ms`` (new memory cache, warm disk
+hash, disk write, GPU cube build, SH9, GPU finished) and ``cold_stages_ms`` (its parts, from
+core/probe_store.py TIMES and GPUProbe.build_ms), ``disk_ms`` (new memory cache, warm disk
 cache: what a second Blender session pays), ``cached_ms`` (same ProbeCache: what a second
 frame pays), ``convolution_ms`` (the convolution cube instead of SH9, cold), GPU memory, and
 errors of probe_radiance at 8192 random directions against FP32 and against the fp64 latlong
@@ -56,13 +57,21 @@ def probe_case(ctx, storage: str, repeat: int | None = None) -> dict:
         probe_gpu.evaluate(p, one, irradiance=True)  # finishes the GPU work
         return p
 
+    stages: dict = {}
+
     def cold(method="SH9"):
         d = tempfile.mkdtemp(dir=tmp)
         os.environ["HDRIBL_CACHE_DIR"] = d
         probe_store._hash_memo.clear()
         t = time.perf_counter()
-        build(probe_gpu.ProbeCache(), method)
-        return (time.perf_counter() - t) * 1e3
+        p = build(probe_gpu.ProbeCache(), method)
+        ms = (time.perf_counter() - t) * 1e3
+        if method == "SH9":  # where the cold time goes (the GPU part finishes in the read-back)
+            st = dict(probe_store.TIMES, gpu_cube_ms=p.build_ms, total_ms=ms)
+            st["gpu_finish_and_rest_ms"] = ms - sum(v for k, v in st.items() if k != "total_ms")
+            for k, v in st.items():
+                stages.setdefault(k, []).append(v)
+        return ms
 
     def timed(fn):
         fn()  # warm-up (shader compilation)
@@ -107,7 +116,8 @@ def probe_case(ctx, storage: str, repeat: int | None = None) -> dict:
                 cube_bytes=rgbe.cube_bytes(CUBE, storage), memory_bytes=info["memory_bytes"],
                 err_vs_fp32_median=float(np.median(e32)), err_vs_fp32_max=float(e32.max()),
                 err_vs_fp64_median=float(np.median(eref)), err_vs_fp64_p99=float(np.percentile(eref, 99)),
-                sh9_error=info["irradiance"]["error"]["sh9_windowed"])
+                sh9_error=info["irradiance"]["error"]["sh9_windowed"],
+                cold_stages_ms={k: round(statistics.median(v), 2) for k, v in stages.items()})
 
 
 def register(case) -> None:

@@ -75,6 +75,26 @@ def test_adaptation_is_frame_rate_independent():
     assert ref[6] == pytest.approx(4.0) and ref[12] < ref[8] < 3.0 and ref[18] > ref[12]
 
 
+def test_adaptation_is_the_seed_law_at_30fps_and_its_slow_descent_is_true():
+    """A 4-stop step: the time-based form follows the seed's literal per-frame law at 30 fps, and
+    both converge at the delay equation's rate lambda = k (exp(-lambda d) / 2 - 1) = -0.80/s."""
+    fps, targets = 30, [4.0] + [0.0] * 150
+    seed = exposure.seed_per_frame(targets, fps)
+    a = exposure.Adaptation()
+    ours = [a.step(c, 0.0 if i == 0 else 1.0 / fps) for i, c in enumerate(targets)]
+    # the time-based form holds a frame's target from that frame on (one frame later than the
+    # seed uses it): compare ours one frame later
+    gap = max(abs(x - y) for x, y in zip(ours[1:], seed[:-1]))
+    assert gap < 0.03, gap  # measured 0.021 stop (the interpolated base vs a whole-frame lag)
+    k, d = 4.56 * math.log(2), 0.5
+    lam = -0.5
+    for _ in range(200):  # fixed point of lambda = k (exp(-lambda d) / 2 - 1)
+        lam = 0.5 * lam + 0.5 * k * (math.exp(-lam * d) / 2 - 1)
+    assert lam == pytest.approx(-0.80, abs=0.01)
+    assert ours[120] / ours[90] == pytest.approx(math.exp(lam * 1.0), rel=0.05)  # 3 s -> 4 s
+    assert 0.1 < ours[120] < 0.4  # still 1/4 stop away 4 s after the step: the seed's pace
+
+
 def test_adaptation_first_frame_and_spike_do_not_overshoot():
     a = exposure.Adaptation()
     assert a.step(2.0, 0.0) == 2.0  # first frame starts at its target

@@ -61,6 +61,19 @@ def test_gpu_histogram_and_percentiles_match_fp64_on_real_frames(gpu_run, real_f
         assert hi < st.lmax / 100  # the sun / lamps are far above the 99th percentile
 
 
+def test_sampled_histogram_of_a_large_frame(gpu_run, real_frames):
+    """2048 x 512 (1 Mpx > 2^19): sampled with stride 2; percentiles vs np.percentile of every pixel."""
+    img = np.concatenate([real_frames["city"], real_frames["interior"]], axis=1)
+    assert luminance.hist_stride(img.shape[1], img.shape[0]) == 2
+    got = gpu_run(_hist, img)
+    ref = luminance.histogram(img)  # the same sampling grid
+    assert got.sum() == ref.sum() == np.count_nonzero(luminance.luminance(img[::2, ::2]) > 0)
+    assert np.abs(got - ref).sum() <= 1e-4 * ref.sum()
+    lo, hi = luminance.robust_range(luminance.frame_stats(img), got, 1.0, 99.0)
+    p1, p99 = luminance.percentiles(img, 1.0, 99.0)
+    assert _stops(lo, p1) < 0.02 and _stops(hi, p99) < 0.02, (lo, p1, hi, p99)
+
+
 def _sun_frames():
     rng = np.random.default_rng(21)
     base = np.exp(rng.normal(-1.0, 1.0, (90, 160, 3)))

@@ -34,13 +34,13 @@ def _render(path, camera, materials, radius=1.0, matrix=None):
     pipe = Pipeline()
     out = []
     for mat in materials:
-        frame = FrameData(camera=camera, probe=ProbeRequest(path=path, cube_size=CUBE),
+        frame = FrameData(camera=camera, probe=ProbeRequest(path=path, cube_size=CUBE, irradiance="SH9"),
                           post=PostSettings(exposure_mode="MANUAL", exposure=0.0, tonemap="NONE",
                                             use_bloom=False, use_vignette=False),
                           meshes={sphere.key: sphere},
                           instances=[InstanceData(sphere.key, np.eye(4) if matrix is None else matrix, (mat,))])
         out.append(pipe.render(frame, read_display=False).hdr[..., :3].astype(np.float64))
-    probe = pipe.probes.get(ProbeRequest(path=path, cube_size=CUBE))
+    probe = pipe.probes.get(ProbeRequest(path=path, cube_size=CUBE, irradiance="SH9"))
     coeffs = None if getattr(probe, "irradiance_data", None) is None else np.asarray(probe.irradiance_data["coeffs"], np.float64)
     return out, np.asarray(probe.image.pixels, np.float64), coeffs
 

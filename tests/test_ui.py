@@ -30,8 +30,15 @@ class Layout:
 
 @pytest.mark.parametrize("mode", ["AUTO", "MANUAL"])
 def test_panels_draw(addon, mode):
-    from hdribl_addon import ui
+    from hdribl_addon import frames, ui
 
+    frames.record(SimpleNamespace(stats={
+        "exposure": 2.0,
+        "probe": {"resolution": (1024, 512), "layout": "LATLONG", "storage": "RGBE8", "cube_size": 256,
+                  "dynamic_range_stops": 14.2, "peak": 3.1e4, "clamped_energy": 0.0, "memory_bytes": 1572864,
+                  "warnings": ["a warning"], "irradiance": {"method": "SH9", "error": 0.05}},
+        "post": {"exposure_stops": 1.0, "target_stops": 1.2, "lw": 0.2, "lmin": 1e-3, "lmax": 30.0},
+    }))
     scene = bpy.context.scene
     mat = bpy.data.materials.new("ui_test")
     scene.hdribl.exposure_mode = mode
@@ -49,6 +56,7 @@ def test_panels_draw(addon, mode):
     assert "exposure" in drawn and "tonemap" in drawn and "brdf" in drawn and "ior" in drawn
     assert ("key_base" in drawn) == (mode == "AUTO")
     assert "bloom_threshold" in drawn and "vignette_strength" in drawn
+    assert "label:Irradiance SH9: est. error 5.0%" in drawn and "label:GPU memory: 1.5 MiB" in drawn
     assert not RENDER_poll_other_engine(ui)
 
 

@@ -26,6 +26,17 @@ deviation). The target measured at a frame is held from that frame on (zero-orde
 exposure shown at time t depends only on targets seen before t, which makes it independent of
 where the frames fall. Each exact sub-step moves E monotonically towards T without passing it,
 so no dt spike overshoots. dt <= 0 (first frame, still render) resets to the target.
+
+How fast it converges (the true behaviour of eq. 5-6, not a bug): with e = E - C after a step
+of the target, de/dt = k (e(t - d) / 2 - e), a delay equation whose slowest mode e ~ exp(lambda t)
+solves lambda = k (exp(-lambda d) / 2 - 1). Defaults (k = 4.56 ln 2 = 3.16/s, d = 0.5 s):
+lambda = -0.80/s, i.e. the error shrinks ~0.67x per half second and a 4-stop step needs ~3.5 s
+to come within 1/4 stop (docs/exposure_curve.png; the seed's literal per-frame law at 30 fps,
+:func:`seed_per_frame`, does the same - tests/test_hdr_core.py). Raising the speed barely helps:
+as k -> inf, E = (C + E(t - d)) / 2 halves the error every d, so lambda >= -ln 2 / d = -1.39/s.
+The delayed base is the limit; ``adapt_delay`` is the knob for a snappier eye (0.25 s ->
+-1.09/s at the default speed). The defaults stay the seed's (0.1 per frame at 30 fps, half a
+second), comparable to UE4's default "speed down" of 1 (half-life 1 s).
 """
 from __future__ import annotations
 
@@ -121,3 +132,20 @@ class Adaptation:
             return False
         return (abs(self.stops - self.held_target) > tol_stops
                 or abs(self._past(self.time - delay) - self.stops) > tol_stops)
+
+
+def seed_per_frame(targets, fps: float, ratio: float = 0.1, delay: float = 0.5) -> list[float]:
+    """The seed's eq. (5)-(6) literally, per frame, in stops: Exp += ratio * ((Exp_correct +
+    Exp_base) / 2 - Exp), Exp_base = the exposure round(delay * fps) frames ago; the target of
+    frame i is used at frame i. Frame-rate dependent (the check of :class:`Adaptation` at 30 fps,
+    where 1 - 2^(-4.56 / 30) = 0.0999)."""
+    lag = max(int(round(delay * fps)), 0)
+    out: list[float] = []
+    for i, c in enumerate(targets):
+        if i == 0:
+            out.append(float(c))
+            continue
+        prev = out[-1]
+        base = out[max(i - lag, 0)]
+        out.append(prev + ratio * ((float(c) + base) / 2.0 - prev))
+    return out

@@ -31,45 +31,78 @@ CONVOLUTION_SOURCE = (64, 128)  # (h, w) of the reduced latlong the convolution 
 REFERENCE_SOURCE = (128, 256)  # (h, w) used for the fp64 reference in error reports
 
 
+def _row_strips(h: int, w: int, c: int):
+    """Row ranges of about 2 MB of float64 each: big images are converted to float64 a strip
+    at a time (cache-sized), never whole."""
+    k = max(1, (1 << 18) // max(w * c, 1))
+    return ((y, min(y + k, h)) for y in range(0, h, k))
+
+
 def reduce_latlong(img: np.ndarray, oh: int, ow: int) -> np.ndarray:
     """Box-reduce a latlong (h, w, c) to (oh, ow, c), averaging radiance over solid angle
     (rows weighted by their exact solid angle), so Σ L dω is kept exactly. Output texel j
-    covers input texels [floor(j n / o), floor((j + 1) n / o)). No-op if already that small."""
-    img = np.asarray(img, dtype=np.float64)
+    covers input texels [floor(j n / o), floor((j + 1) n / o)). No-op if already that small.
+
+    Columns are summed first, in float64, a strip of rows at a time (a float32 image is never
+    copied whole to float64); then rows, weighted, on the column sums. Returns float64."""
+    img = np.asarray(img)
+    if img.dtype not in (np.float32, np.float64):
+        img = img.astype(np.float64)
     h, w = img.shape[:2]
     oh, ow = min(oh, h), min(ow, w)
     if (oh, ow) == (h, w):
-        return img
+        return np.asarray(img, dtype=np.float64)
     rows = (np.arange(oh) * h) // oh
     cols = (np.arange(ow) * w) // ow
+    c = img.shape[2]
+    colsum = np.empty((h, ow, c))
+    for y0, y1 in _row_strips(h, w, c):
+        colsum[y0:y1] = np.add.reduceat(img[y0:y1].astype(np.float64), cols, axis=1)
     sa = cubemap.equirect_solid_angles(h, 1)[:, 0]  # per row, any width
     ws = np.add.reduceat(sa, rows)
-    a = np.add.reduceat(img * sa[:, None, None], rows, axis=0) / ws[:, None, None]
+    a = np.add.reduceat(colsum * sa[:, None, None], rows, axis=0) / ws[:, None, None]
     cnt = np.diff(np.append(cols, w)).astype(np.float64)
-    return np.add.reduceat(a, cols, axis=1) / cnt[None, :, None]
+    return a / cnt[None, :, None]
 
 
-def brute_force(img: np.ndarray, normals: np.ndarray, chunk: int = 256) -> np.ndarray:
+_texel_memo: dict = {}
+
+
+def _texels(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """(directions (h w, 3), solid angles (h w, 1)) of a latlong's texels, remembered."""
+    hit = _texel_memo.get((h, w))
+    if hit is None:
+        dirs = np.ascontiguousarray(cubemap.equirect_texel_dirs(h, w).reshape(-1, 3))
+        sa = np.ascontiguousarray(np.broadcast_to(cubemap.equirect_solid_angles(h, w), (h, w)).reshape(-1, 1))
+        hit = _texel_memo[(h, w)] = (dirs, sa)
+        while len(_texel_memo) > 8:
+            _texel_memo.pop(next(iter(_texel_memo)))
+    return hit
+
+
+def brute_force(img: np.ndarray, normals: np.ndarray, chunk: int = 32) -> np.ndarray:
     """E(n) (..., c) of the latlong ``img`` for unit normals (..., 3) (fp64 sum over texels).
 
     Quadrature: the texel-centre sum Σ L_i max(0, n·ω_i) dω_i, divided by the same sum for
     L = 1 and multiplied by its exact value π (a ratio estimator: the white furnace is exact
     for any image size, and the error of the cosine's discretisation mostly cancels). Images
-    smaller than 64 x 128 are first refined by texel replication (box texels stay boxes)."""
+    smaller than 64 x 128 are first refined by texel replication (box texels stay boxes).
+    ``chunk`` normals at a time: 32 keeps the cosine block (32 x 8192 fp64 = 2 MB at 64 x 128)
+    in cache, measured 1.5x faster than 256."""
     img = np.asarray(img, dtype=np.float64)
     h, w, c = img.shape
     if h < 64 or w < 128:
         ry, rx = -(-64 // h), -(-128 // w)
         img = np.repeat(np.repeat(img, ry, axis=0), rx, axis=1)
         h, w = img.shape[:2]
-    dirs = cubemap.equirect_texel_dirs(h, w).reshape(-1, 3)
-    sa = np.broadcast_to(cubemap.equirect_solid_angles(h, w), (h, w)).reshape(-1, 1)
+    dirs, sa = _texels(h, w)
     Lw = np.concatenate([img.reshape(-1, c) * sa, sa], axis=1)
     nn = np.asarray(normals, dtype=np.float64)
     flat = nn.reshape(-1, 3)
     out = np.empty((len(flat), c))
     for i in range(0, len(flat), chunk):
-        cos = np.maximum(flat[i:i + chunk] @ dirs.T, 0.0)
+        cos = flat[i:i + chunk] @ dirs.T
+        np.maximum(cos, 0.0, out=cos)
         s = cos @ Lw
         out[i:i + chunk] = s[:, :c] * (np.pi / s[:, c:])
     return out.reshape(nn.shape[:-1] + (c,))

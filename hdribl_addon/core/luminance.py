@@ -89,9 +89,24 @@ def frame_stats(rgb) -> LumStats:
 # (measured on the bundled HDRIs: ~0.01 stops, see tests/test_hdr_percentiles.py); it is then
 # clamped to the frame's true [Lmin, Lmax] from the reduction, which also makes values beyond
 # the range exact at the clamp.
+#
+# Sampling: frames above HIST_SAMPLES pixels are sampled on a stride x stride grid (pixels
+# (i s, j s), the smallest s with ceil(w/s) ceil(h/s) <= HIST_SAMPLES; 1080p: s = 2, 4K: s = 4),
+# which bounds the histogram's cost (shared atomics, ~20 ns each on llvmpipe). The rank error
+# of a percentile p from n samples is ~ sqrt(p (1 - p) / n): 1.4e-4 (i.e. 1 % +- 0.014 %) at
+# n = 2^19; measured against np.percentile of all pixels in tests/test_hdr_percentiles.py.
 HIST_BINS = 512
 HIST_LOG2_MIN = -20.0
 HIST_LOG2_MAX = 20.0
+HIST_SAMPLES = 1 << 19
+
+
+def hist_stride(width: int, height: int, samples: int = HIST_SAMPLES) -> int:
+    """Sampling stride of the histogram for a width x height frame (1 = every pixel)."""
+    s = 1
+    while -(-int(width) // s) * -(-int(height) // s) > samples:
+        s += 1
+    return s
 
 
 def _key_population(rgb) -> np.ndarray:
@@ -109,9 +124,15 @@ def hist_bin(lum, bins: int = HIST_BINS, lo: float = HIST_LOG2_MIN, hi: float = 
     return np.clip(np.floor(x), 0, bins - 1).astype(np.int64)
 
 
-def histogram(rgb, bins: int = HIST_BINS, lo: float = HIST_LOG2_MIN, hi: float = HIST_LOG2_MAX) -> np.ndarray:
-    """fp64 reference of the GPU histogram: counts of the key population per log2 bin."""
-    return np.bincount(hist_bin(_key_population(rgb), bins, lo, hi), minlength=bins).astype(np.float64)
+def histogram(rgb, bins: int = HIST_BINS, lo: float = HIST_LOG2_MIN, hi: float = HIST_LOG2_MAX,
+              stride: int | None = None) -> np.ndarray:
+    """fp64 reference of the GPU histogram: counts of the key population per log2 bin, over
+    the pixels (i s, j s) of the sampling grid (rows as uploaded; ``stride`` None = the GPU's
+    choice :func:`hist_stride`)."""
+    rgb = np.asarray(rgb)
+    s = hist_stride(rgb.shape[1], rgb.shape[0]) if stride is None else int(stride)
+    sample = rgb[::s, ::s]
+    return np.bincount(hist_bin(_key_population(sample), bins, lo, hi), minlength=bins).astype(np.float64)
 
 
 def _percentile_position(hist, p: float) -> tuple[int, float] | None:

@@ -76,22 +76,33 @@ def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((np.maximum(c, 0.0) + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
-def sanitize(rgb: np.ndarray, counts: dict | None = None) -> tuple[np.ndarray, int]:
+def sanitize(rgb: np.ndarray, counts: dict | None = None, inplace: bool = False) -> tuple[np.ndarray, int]:
     """Replace NaN, Inf and negative channels by 0. Returns (clean, count of texels); adds the
-    channel counts per kind to ``counts`` if given."""
-    if ((rgb >= 0.0) & (rgb < np.inf)).all():  # fast path: False for NaN, Inf and < 0
+    channel counts per kind to ``counts`` if given. ``inplace``: ``rgb`` (a float array the
+    caller owns) may be overwritten instead of copied.
+
+    Fast: the clean case is decided by min and max alone (NaN propagates through both), and
+    the kinds are counted over the bad channels only (a few on real probes: DWAB-compressed
+    EXRs have some slightly negative ones)."""
+    if rgb.size == 0:
         return rgb, 0
-    nan = np.isnan(rgb)
-    inf = np.isinf(rgb)
-    neg = rgb < 0.0  # False for NaN
-    bad = nan | inf | neg
+    lo, hi = rgb.min(), rgb.max()
+    if lo >= 0.0 and hi < np.inf:  # False for NaN
+        return rgb, 0
+    if np.isfinite(lo) and hi < np.inf:
+        bad = rgb < 0.0  # only negatives (the common case): one comparison
+    else:
+        bad = ~((rgb >= 0.0) & (rgb < np.inf))  # per channel; True for NaN
+    vals = rgb[bad]
     count = int(np.count_nonzero(bad.any(axis=-1)))
     if counts is not None:
-        counts["nan"] = counts.get("nan", 0) + int(nan.sum())
+        inf = np.isinf(vals)
+        counts["nan"] = counts.get("nan", 0) + int(np.isnan(vals).sum())
         counts["inf"] = counts.get("inf", 0) + int(inf.sum())
-        counts["negative"] = counts.get("negative", 0) + int((neg & ~inf).sum())
-    if count:
-        rgb = np.where(bad, np.float32(0.0), rgb).astype(np.float32)
+        counts["negative"] = counts.get("negative", 0) + int(((vals < 0.0) & ~inf).sum())
+    if not (inplace and rgb.flags.writeable and rgb.dtype == np.float32):
+        rgb = np.array(rgb, dtype=np.float32)
+    rgb[bad] = 0.0
     return rgb, count
 
 
@@ -176,7 +187,7 @@ def _reduced_latlong(r: _Reader, ow: int, counts: dict) -> tuple[np.ndarray, int
         while k < oh and rows[k + 1] - rows[j] <= STRIP_ROWS:
             k += 1
         y0, y1 = int(rows[j]), int(rows[k])
-        strip, b = sanitize(r.rows(y0, y1), counts)
+        strip, b = sanitize(r.rows(y0, y1), counts, inplace=True)
         bad += b
         local = rows[j:k] - y0
         wgt = sa[y0:y1]
@@ -241,18 +252,18 @@ def load_probe(path: str, layout: str = "AUTO", cube_size: int | None = None) ->
                 px, bad = _reduced_latlong(r, target, counts)
                 warnings.append(f"{w}x{h} probe reduced to {px.shape[1]}x{px.shape[0]} for a {cube_size or 'default'} cube")
             else:
-                px, bad = sanitize(r.all(), counts)
+                px, bad = sanitize(r.all(), counts, inplace=True)
         elif layout == "FACES":
             px, bad = _load_faces(path, r, counts)
         else:
             cw, ch = layouts.ASPECT[layout]
             if w * ch != h * cw or (layout in ("VCROSS", "HCROSS") and w % cw):
                 raise _layout_mismatch(path, w, h, layout)
-            src, bad = sanitize(r.all(), counts)
+            src, bad = sanitize(r.all(), counts, inplace=True)
             px = layouts.to_latlong(src, layout).astype(np.float32)
     finally:
         r.close()
-    px = np.ascontiguousarray(np.maximum(px, 0.0), dtype=np.float32)
+    px = np.ascontiguousarray(px, dtype=np.float32)  # sanitised (>= 0) and bilinear resampling keeps it so
     if bad:
         kinds = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
         warnings.append(f"{bad} texels with invalid values set to 0 ({kinds} channels)")
@@ -277,7 +288,7 @@ def _load_faces(path: str, first: _Reader, counts: dict) -> tuple[np.ndarray, in
         if img.shape[0] != img.shape[1] or (faces and img.shape != faces[0].shape):
             raise ProbeError(f"probe {_name(path)!r}: face {_name(f)!r} is {img.shape[1]}x{img.shape[0]}; "
                              "faces must be square and the same size")
-        img, b = sanitize(img, counts)
+        img, b = sanitize(img, counts, inplace=True)
         bad += b
         faces.append(img)
     return layouts.to_latlong(np.stack(faces), "FACES").astype(np.float32), bad
@@ -292,18 +303,24 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
 def probe_stats(px: np.ndarray) -> dict:
     """Facts for the probe's info: peak channel, luminance range in stops (max / smallest
     positive; and the 1st-99th percentile range, Banterle's robust variant), the fraction of
-    the energy FP16 would clamp away, and Σ L dω of luminance."""
+    the energy FP16 would clamp away, and Σ L dω of luminance.
+
+    Luminance per texel in float32 (relative rounding 6e-8, far below anything reported);
+    every sum accumulates in float64, per row first, then weighted by the row's solid angle,
+    so no float64 copy of the image is made."""
     h, w = px.shape[:2]
-    lum = luminance(px.astype(np.float64))
+    px = np.asarray(px, dtype=np.float32)
+    lum = px @ np.array([0.2126, 0.7152, 0.0722], np.float32)  # luminance(), Rec. 709
+    peak = float(px.max()) if px.size else 0.0
+    out = {"peak": peak, "mean_luminance": float(lum.mean(dtype=np.float64)) if lum.size else 0.0}
     pos = lum[lum > 0.0]
-    out = {"peak": float(px.max()) if px.size else 0.0, "mean_luminance": float(lum.mean()) if lum.size else 0.0}
     if pos.size:
-        out["dynamic_range_stops"] = float(np.log2(pos.max() / pos.min()))
+        out["dynamic_range_stops"] = float(np.log2(float(pos.max()) / float(pos.min())))
         lo, hi = np.percentile(pos, [1.0, 99.0])
         out["dynamic_range_stops_p1_p99"] = float(np.log2(hi / lo)) if lo > 0 else 0.0
     else:
         out["dynamic_range_stops"] = out["dynamic_range_stops_p1_p99"] = 0.0
     sa = cubemap.equirect_solid_angles(h, w)
-    out["fp16_clamped_energy"] = rgbe.fp16_clamped_energy(px, sa)
-    out["energy"] = float((lum * sa).sum())
+    out["fp16_clamped_energy"] = rgbe.fp16_clamped_energy(px, sa) if peak > rgbe.FP16_MAX else 0.0
+    out["energy"] = float(lum.sum(axis=1, dtype=np.float64) @ sa[:, 0])
     return out

@@ -93,7 +93,7 @@ class ProbeRequest:
     layout: str = "AUTO"  # AUTO | LATLONG | ANGULAR | MIRROR_BALL | VCROSS | HCROSS | FACES
     # SH9 | CONVOLUTION. Not part of the key: one cube serves both, each GPUProbe builds the
     # irradiance it is asked for (GPUProbe.ensure_irradiance).
-    irradiance: str = field(default="SH9", compare=False)
+    irradiance: str = field(default="CONVOLUTION", compare=False)
 
 
 @dataclass

@@ -61,11 +61,13 @@ def project_equirect(img: np.ndarray) -> np.ndarray:
     image of any size, even 1 x 1, gives exactly L00 = 2√π and 0 elsewhere.
 
     With μ = cos θ, dω = dμ dφ and x = sin θ cos φ, y = sin θ sin φ, z = μ, every Y_lm is
-    f(μ) g(φ) with g one of 1, cos φ, sin φ, cos 2φ, sin 2φ: each row is summed against the
-    column averages of g, then weighted by the row's exact ∫ f dμ (antiderivatives below).
+    f(μ) g(φ) with g one of 1, cos φ, sin φ, cos 2φ, sin 2φ: each column is summed against
+    the rows' exact ∫ f dμ (antiderivatives below), then weighted by the column average of g.
     """
-    img = np.asarray(img, dtype=np.float64)
-    h, w = img.shape[:2]
+    img = np.asarray(img)
+    if img.dtype not in (np.float32, np.float64):
+        img = img.astype(np.float64)
+    h, w, c = img.shape
     # columns: φ = (0.5 - u) 2π (cubemap.equirect_uv_to_dir); column c spans u in [c, c+1]/w
     pa = (0.5 - np.arange(w) / w) * 2.0 * np.pi
     pb = (0.5 - (np.arange(w) + 1) / w) * 2.0 * np.pi
@@ -80,7 +82,6 @@ def project_equirect(img: np.ndarray) -> np.ndarray:
         ],
         -1,
     )  # (w, 5): mean of each g over the column
-    rows = np.matmul(img.transpose(0, 2, 1), g).transpose(0, 2, 1) * (2.0 * np.pi / w)  # (h, 5, c)
     # rows: row r spans θ in [r, r+1] π / h, μ from cos θ1 up to cos θ0
     mu0 = np.cos(np.arange(h) * np.pi / h)
     mu1 = np.cos((np.arange(h) + 1) * np.pi / h)
@@ -93,8 +94,16 @@ def project_equirect(img: np.ndarray) -> np.ndarray:
         "st2": lambda m: m - m ** 3 / 3.0,  # ∫ (1-μ²)
         "p2": lambda m: m ** 3 - m,  # ∫ (3μ² - 1)
     }
-    f = {k: (F(mu0) - F(mu1))[:, None] for k, F in antider.items()}  # (h, 1)
-    r = lambda k, col: (f[k] * rows[:, col]).sum(0)  # noqa: E731
+    kinds = list(antider)
+    f = np.stack([F(mu0) - F(mu1) for F in antider.values()])  # (6, h): ∫ f dμ per row
+    # The sum over rows first, as one matrix product per strip of rows (float64, a strip at a
+    # time: a float32 image is never copied whole), then over columns against g.
+    a = np.zeros((len(kinds), w * c))
+    flat = img.reshape(h, w * c)
+    for y0, y1 in _row_strips(h, w, c):
+        a += f[:, y0:y1] @ flat[y0:y1].astype(np.float64)
+    b = np.einsum("kwc,wj->kjc", a.reshape(len(kinds), w, c), g) * (2.0 * np.pi / w)  # (6, 5, c)
+    r = lambda k, col: b[kinds.index(k), col]  # noqa: E731
     return np.stack(
         [
             K0 * r("1", 0),
@@ -108,6 +117,12 @@ def project_equirect(img: np.ndarray) -> np.ndarray:
             K22 * r("st2", 3),  # x^2 - y^2 = sin^2 θ cos 2φ
         ]
     )
+
+
+def _row_strips(h: int, w: int, c: int):
+    """Row ranges of about 2 MB of float64 each (see core/irradiance.py reduce_latlong)."""
+    k = max(1, (1 << 18) // max(w * c, 1))
+    return ((y, min(y + k, h)) for y in range(0, h, k))
 
 
 def project_equirect_direct(img: np.ndarray) -> np.ndarray:

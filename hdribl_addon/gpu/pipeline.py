@@ -54,17 +54,6 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpe
     )
 
 
-def _bind_probe(probe, sh, irradiance: bool) -> None:
-    """Bind the probe's textures that ``sh`` declares. ``GPUProbe.bind`` also binds ``irr``
-    whenever the probe has one, and Blender's ``uniform_sampler`` raises nothing for a sampler
-    the shader lacks: it binds texture unit -1 (seen here: later draws read garbage or the
-    process segfaults). So shaders without IRRADIANCE_SAMPLERS get only the radiance cube."""
-    if irradiance:
-        probe.bind(sh)
-    else:
-        sh.uniform_sampler("env", probe.cube)
-
-
 def _gl_matrix(m: np.ndarray) -> list[float]:
     """Row-major numpy (4, 4) -> column-major flat list, as GLSL reads a mat4."""
     return [float(x) for x in np.asarray(m, dtype=np.float64).T.ravel()]
@@ -151,7 +140,7 @@ class Pipeline:
         bg = sl.shader(replace(BACKGROUND, defines=BACKGROUND.defines + probe.defines))
 
         def bind_bg(s):
-            _bind_probe(probe, s, False)
+            probe.bind(s)
             s.uniform_float("inv_viewproj", _gl_matrix(np.linalg.inv(viewproj)))
 
         with fb.bind():
@@ -182,7 +171,7 @@ class Pipeline:
                     mat = inst.materials[slot] if slot < len(inst.materials) else MaterialData()
                     sh = sl.shader(mesh_spec(mat, probe.defines))
                     sh.bind()
-                    _bind_probe(probe, sh, mat.brdf in NEEDS_IRRADIANCE)
+                    probe.bind(sh)
                     sh.uniform_block("obj", ubo)
                     sl.set_float(sh, "viewproj", vp)
                     sl.set_float(sh, "cam_pos", cam_pos)
@@ -200,7 +189,7 @@ class Pipeline:
         w, h = int(frame.camera.width), int(frame.camera.height)
         probe = self.probes.get(frame.probe)
         if any(m.brdf in NEEDS_IRRADIANCE for inst in frame.instances for m in inst.materials):
-            probe.ensure_irradiance(getattr(frame.probe, "irradiance", "SH9"))
+            probe.ensure_irradiance(frame.probe.irradiance)
         times["probe"] = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
         self._sync_meshes(frame)

@@ -32,8 +32,15 @@ UP = sl.ShaderSpec(
     samplers=((0, "FLOAT_2D", "fine"), (1, "FLOAT_2D", "coarse")),
     push=(("FLOAT", "w_fine"), ("FLOAT", "w_coarse")),
 )
-# bilinear pair fetches in the blur (bench.py case bloom_blur_*: faster, same result to FP16)
+# bilinear pair fetches in the blur (bench.py case bloom_blur_*: slower on llvmpipe, whose
+# filtered fetches cost ~3 plain ones; same result to FP16)
 BLUR_LINEAR = False
+# levels blurred by the shared-memory compute shader (both directions in one dispatch) instead
+# of two fragment passes. Off: on llvmpipe it measured 7x slower at level 1 of 1080p (371 vs
+# 51 ms, bench.py cases bloom_blur_compute / bloom_blur_texel; same result bit for bit), as
+# barriers and shared arrays are emulated per invocation there; worth re-measuring on a GPU.
+BLUR_COMPUTE_LEVELS = 0
+BLUR_GROUP = 16
 
 
 def _weights_literal(taps: int) -> str:
@@ -53,12 +60,29 @@ def blur_spec(taps: int, linear: bool = BLUR_LINEAR) -> sl.ShaderSpec:
     )
 
 
+def blur_comp_spec(taps: int, fmt: str = FORMAT) -> sl.ShaderSpec:
+    return sl.ShaderSpec(
+        name="hdribl_bloom_blur_comp",
+        sources=("post_bloom_blur_comp.glsl",),
+        samplers=((0, "FLOAT_2D", "src"),),
+        images=((0, fmt, "FLOAT_2D", "dst", ("WRITE",)),),
+        defines=(("TAPS", int(taps)), ("BLUR_W", _weights_literal(taps)), ("GROUP", BLUR_GROUP)),
+        compute=True,
+        local_group_size=(BLUR_GROUP, BLUR_GROUP, 1),
+        outputs=(),
+        vertex=(),
+        vertex_in=(),
+        varyings=(),
+    )
+
+
 class BloomChain:
     """Level targets (rebuilt when the frame size, level count or format changes)."""
 
     def __init__(self, fmt: str = FORMAT):
         self.format = fmt
         self.linear = BLUR_LINEAR
+        self.compute_levels = BLUR_COMPUTE_LEVELS
         self._key = None
         self.levels = []  # per level: dict(tex, fb, tmp, tmp_fb, size)
 
@@ -73,8 +97,11 @@ class BloomChain:
                 # the blur's intermediate (and U_k of the upsample chain) in FP32: a single FP16
                 # rounding per blurred level keeps the separable blur within 1e-3 of the 2-D one
                 tmp = gpu.types.GPUTexture(size, format="RGBA32F")
+                # the compute blur writes into ``alt`` (same format), then tex/alt swap roles
+                alt = gpu.types.GPUTexture(size, format=self.format)
                 self.levels.append(dict(tex=t, fb=gpu.types.GPUFrameBuffer(color_slots=(t,)),
                                         tmp=tmp, tmp_fb=gpu.types.GPUFrameBuffer(color_slots=(tmp,)),
+                                        alt=alt, alt_fb=gpu.types.GPUFrameBuffer(color_slots=(alt,)),
                                         size=size))
             self._key = key
         return self.levels
@@ -94,6 +121,18 @@ class BloomChain:
     def blur_level(self, k: int, taps: int) -> None:
         """B_k = blur_y(blur_x(L_k)), in place in level k (via its tmp target)."""
         lv = self.levels[k]
+        if k < self.compute_levels:
+            src, dst = lv["tex"], lv["alt"]
+
+            def bind(s):
+                s.uniform_sampler("src", src)
+                s.image("dst", dst)
+
+            w, h = lv["size"]
+            sl.dispatch(sl.shader(blur_comp_spec(taps, self.format)), -(-w // BLUR_GROUP), -(-h // BLUR_GROUP), 1, bind)
+            lv["tex"], lv["alt"] = lv["alt"], lv["tex"]
+            lv["fb"], lv["alt_fb"] = lv["alt_fb"], lv["fb"]
+            return
         sh = sl.shader(blur_spec(taps, self.linear))
 
         def bx(s):

@@ -1,7 +1,8 @@
 """GPU log2-luminance histogram of the HDR frame, for the robust key range (Lmin / Lmax as
 low / high percentiles; core/luminance.py histogram / histogram_percentile / robust_range).
 
-Two compute dispatches (shaders/post_histogram_comp.glsl): per TILE x TILE block a histogram
+Two compute dispatches (shaders/post_histogram_comp.glsl): per TILE x TILE block of samples
+(every pixel, or a stride x stride grid above 2^19 pixels: core/luminance.hist_stride) a histogram
 in shared memory (shared-memory atomics, no global atomics needed), written as one row of a
 (HIST_BINS x blocks) R32F image; then one invocation per bin sums its column. Only the
 HIST_BINS counts (2 KiB) are read back. The tile doubles when a frame has more than
@@ -31,6 +32,7 @@ def _spec(sum_pass: bool, tile: int) -> sl.ShaderSpec:
         sources=("post_common.glsl", "post_histogram_comp.glsl"),
         samplers=((0, "FLOAT_2D", "src"),),
         images=((0, "R32F", "FLOAT_2D", "dst", ("WRITE",)),),
+        push=() if sum_pass else (("INT", "stride"),),
         defines=defines + ((("HIST_SUM", 1),) if sum_pass else ()),
         compute=True,
         local_group_size=(SUM_GROUP, 1, 1) if sum_pass else (GROUP, GROUP, 1),
@@ -47,6 +49,7 @@ class Histogram:
     def __init__(self, tile: int = TILE):
         self.tile0 = tile
         self.tile = tile
+        self.stride = 1
         self._size = None
         self._groups = (0, 0)
         self._partials = None
@@ -55,10 +58,12 @@ class Histogram:
     def _build(self, w: int, h: int):
         import gpu
 
+        self.stride = lum.hist_stride(w, h)
+        sw, sh = math.ceil(w / self.stride), math.ceil(h / self.stride)  # the sampling grid
         self.tile = self.tile0
-        while math.ceil(w / self.tile) * math.ceil(h / self.tile) > MAX_ROWS:
+        while math.ceil(sw / self.tile) * math.ceil(sh / self.tile) > MAX_ROWS:
             self.tile *= 2
-        self._groups = (math.ceil(w / self.tile), math.ceil(h / self.tile))
+        self._groups = (math.ceil(sw / self.tile), math.ceil(sh / self.tile))
         rows = self._groups[0] * self._groups[1]
         self._partials = gpu.types.GPUTexture((lum.HIST_BINS, rows), format="R32F")
         self._result = gpu.types.GPUTexture((lum.HIST_BINS, 1), format="R32F")
@@ -72,6 +77,7 @@ class Histogram:
         def bind1(s):
             s.uniform_sampler("src", hdr_tex)
             s.image("dst", self._partials)
+            s.uniform_int("stride", self.stride)
 
         def bind2(s):
             s.uniform_sampler("src", self._partials)

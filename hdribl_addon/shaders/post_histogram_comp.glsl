@@ -1,8 +1,8 @@
 /* Log2-luminance histogram for the robust key range (percentiles; core/luminance.py
  * histogram / hist_bin is the fp64 reference).
- * Pass 1 (default): each GROUP x GROUP work group counts a TILE x TILE block of the HDR frame
- * into HIST_BINS shared counters with shared-memory atomics, then writes them as row
- * <group index> of the partials image (counts <= TILE^2, exact in float).
+ * Pass 1 (default): each GROUP x GROUP work group counts a TILE x TILE block of samples of the
+ * HDR frame into HIST_BINS shared counters with shared-memory atomics, then writes them as
+ * row <group index> of the partials image (counts <= TILE^2, exact in float).
  * Pass 2 (HIST_SUM): one invocation per bin sums its column over the rows (uint, exact) and
  * writes texel (bin, 0): the only thing read back.
  * Population = the reduction's Lmin population: finite luminance, > 0 (negative channels
@@ -17,12 +17,15 @@ void main()
     s_hist[b] = 0u;
   }
   barrier();
+  /* the frame is sampled on a STRIDE x STRIDE grid (pixel = sample * stride): gpu/post_histogram.py
+   * picks the stride so at most HIST_SAMPLES pixels are counted; shared atomics are the cost on
+   * llvmpipe (~20 ns each, bench.py case histogram) */
   ivec2 size = textureSize(src, 0);
   ivec2 base = ivec2(gl_WorkGroupID.xy) * TILE + ivec2(gl_LocalInvocationID.xy);
   const float scale = float(HIST_BINS) / (HIST_LOG2_MAX - HIST_LOG2_MIN);
   for (int j = 0; j < TILE; j += GROUP) {
     for (int i = 0; i < TILE; i += GROUP) {
-      ivec2 p = base + ivec2(i, j);
+      ivec2 p = (base + ivec2(i, j)) * stride;
       if (p.x < size.x && p.y < size.y) {
         vec3 rgb = texelFetch(src, p, 0).rgb;
         float raw = luminance(rgb);

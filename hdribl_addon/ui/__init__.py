@@ -65,9 +65,14 @@ class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
             w, h = info.get("resolution", (0, 0))
             box.label(text=f"{w} x {h} {info.get('layout', '')}, {info.get('storage', '')} {info.get('cube_size', '')}²")
             for key, label in (("dynamic_range_stops", "Dynamic range: {:.1f} stops"), ("peak", "Peak: {:.4g}"),
-                               ("clamped_energy", "Clamped energy: {:.3%}"), ("sh_error", "SH9 error: {:.2%}")):
-                if info.get(key) is not None:
-                    box.label(text=label.format(info[key]))
+                               ("clamped_energy", "Clamped energy: {:.3%}"),
+                               ("memory_bytes", "GPU memory: {:.1f} MiB")):
+                value = info.get(key)
+                if isinstance(value, (int, float)):
+                    box.label(text=label.format(value / 2**20 if key == "memory_bytes" else value))
+            irr = info.get("irradiance")
+            if irr and isinstance(irr.get("error"), (int, float)):
+                box.label(text=f"Irradiance {irr.get('method', '')}: est. error {irr['error']:.1%}")
             for w in info.get("warnings", ()):
                 box.label(text=w, icon="ERROR")
 
