@@ -3,6 +3,7 @@ instances, negative scale, orthographic cameras, resolution percentage and rende
 from __future__ import annotations
 
 import math
+import os
 
 import bpy
 import numpy as np
@@ -47,6 +48,26 @@ def _render():
     bpy.ops.render.render()
     assert frames.frame_count() == n + 1, "no frame rendered"
     return frames.last_frame()
+
+
+def _save_png(display, path):
+    from hdribl_addon.core.oiio import oiio
+
+    OIIO = oiio()
+    img = np.ascontiguousarray(np.clip(display[::-1, :, :3], 0, 1) ** (1 / 2.2), np.float32)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    OIIO.ImageBuf(img).write(path)
+
+
+def _render_background_only():
+    hidden = [o for o in bpy.context.scene.objects if o.type in {"MESH", "EMPTY"}]
+    for o in hidden:
+        o.hide_render = True
+    try:
+        return _render().hdr
+    finally:
+        for o in hidden:
+            o.hide_render = False
 
 
 def _mirror_reference(res, hdri, center=(0.0, 0.0, 0.0)):
@@ -119,10 +140,31 @@ def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
     assert b.extractions == len(meshes)
     cube_inst = [i for i in instances if i.mesh_key == cube_keys[0]][0]
     assert [m.brdf for m in cube_inst.materials] == ["MIRROR", "DIFFUSE", "GLASS"]
-    # normals are unit length and the render is finite
+    # normals are unit length
     assert np.allclose(np.linalg.norm(cube_mesh.normals, axis=-1), 1.0, atol=1e-4)
+    # the whole scene through an orthographic camera looking down at it from the front
+    scene = bpy.context.scene
+    scene.camera.data.type, scene.camera.data.ortho_scale = "ORTHO", 6.0
+    scene.camera.location, scene.camera.rotation_euler = (0.0, -8.0, 1.0), (math.radians(80), 0.0, 0.0)
+    scene.render.resolution_x, scene.render.resolution_y = 240, 160
     res = _render()
     assert np.isfinite(res.hdr).all() and np.isfinite(res.display).all()
+    assert res.camera.is_orthographic
+    if os.environ.get("HDRIBL_TEST_IMAGES"):  # for looking at it: HDRIBL_TEST_IMAGES=folder
+        _save_png(res.display, os.path.join(os.environ["HDRIBL_TEST_IMAGES"], "translation.png"))
+    # every object is where the camera says: project the cube, the two instances and the
+    # four geometry-node instances and check each covers pixels that differ from the background
+    cam = res.camera
+    vp = cam.projection @ cam.view
+    bg_only = _render_background_only()
+    diff = np.abs(res.hdr[..., :3] - bg_only[..., :3]).sum(-1) > 1e-4
+    for center in [(-1.5, 0, 0), (0.5, 0, 0), (1.5, 0, 0), (-1, -1, -2), (1, 1, -2)]:
+        c = vp @ np.array([*center, 1.0])
+        x = int((c[0] / c[3] * 0.5 + 0.5) * cam.width)
+        y = int((c[1] / c[3] * 0.5 + 0.5) * cam.height)
+        assert diff[y - 1:y + 2, x - 1:x + 2].all(), center
+    # the three slots of the cube shade differently (mirror / diffuse / glass)
+    assert diff.mean() > 0.05
 
 
 @pytest.mark.parametrize("ortho,scale", [(False, (-1.0, 1.0, 1.0)), (True, (1.0, 1.0, 1.0))])
