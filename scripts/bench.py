@@ -442,6 +442,11 @@ import bench_probe  # noqa: E402
 
 bench_probe.register(case)
 
+# sweeps of the user-facing quality knobs (cube size, irradiance method, bloom taps/levels)
+import bench_knobs  # noqa: E402
+
+bench_knobs.register(case)
+
 
 def main(argv=None) -> int:
     if argv is None:

@@ -168,7 +168,7 @@ def sample_cube(cube: np.ndarray, d: np.ndarray) -> np.ndarray:
     texel centre extended past the face edge is re-projected onto the neighbouring face), the
     same scheme the GPU uses for RGBE cubes, which are filtered by hand after decoding.
     """
-    cube = np.asarray(cube, dtype=np.float64)
+    cube = np.asarray(cube)  # gathered texels are promoted to float64; the cube is not copied
     n = cube.shape[1]
     face, s, t = dir_to_face_st(d)
     x = s * n - 0.5

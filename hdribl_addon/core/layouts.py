@@ -113,7 +113,7 @@ def angular_to_dir(u: np.ndarray, v_top: np.ndarray) -> tuple[np.ndarray, np.nda
 
 def sample_image(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Bilinear lookup, clamped at the borders, texel centres at (i + 0.5) / size."""
-    img = np.asarray(img, dtype=np.float64)
+    img = np.asarray(img)  # gathered texels are promoted to float64; the image is not copied
     h, w = img.shape[:2]
     x = np.asarray(u) * w - 0.5
     y = np.asarray(v) * h - 0.5
@@ -164,25 +164,40 @@ def latlong_size_for(layout: str, shape: tuple[int, ...]) -> tuple[int, int]:
     raise ValueError(layout)
 
 
-def to_latlong(img: np.ndarray, layout: str, size: tuple[int, int] | None = None) -> np.ndarray:
+def to_latlong(img: np.ndarray, layout: str, size: tuple[int, int] | None = None,
+               dtype=np.float64, strip_texels: int = 16384) -> np.ndarray:
     """Resample a probe image in ``layout`` (for FACES: the (6, f, f, c) faces) to a latlong
-    (h, w, c) in fp64: each latlong texel centre's direction is looked up in the source
-    (bilinear; crosses and faces seamlessly across faces, cubemap.sample_cube)."""
-    img = np.asarray(img, dtype=np.float64)
+    (h, w, c) of ``dtype``: each latlong texel centre's direction is looked up in the source
+    (bilinear; crosses and faces seamlessly across faces, cubemap.sample_cube). Computed
+    about ``strip_texels`` output texels (whole rows) at a time, so the fp64 temporaries stay
+    a few MB whatever the size, and the source is never copied to fp64."""
     if layout == "LATLONG":
-        return img
+        return np.asarray(img, dtype=dtype)
+    img = np.asarray(img)
+    if img.dtype not in (np.float32, np.float64):
+        img = img.astype(np.float64)
     if layout == "FACES":
         f = img.shape[1]
         size = size or (2 * f, 4 * f)
+        faces = img
     else:
         size = size or latlong_size_for(layout, img.shape)
-    d = cubemap.equirect_texel_dirs(*size)
-    if layout == "MIRROR_BALL":
-        return sample_image(img, *dir_to_mirrorball(d))
-    if layout == "ANGULAR":
-        return sample_image(img, *dir_to_angular(d))
-    faces = img if layout == "FACES" else cross_faces(img, layout)
-    return cubemap.sample_cube(faces, blender_to_gl(d))
+        faces = cross_faces(img, layout) if layout in ("VCROSS", "HCROSS") else None
+    h, w = size
+    out = np.empty((h, w, img.shape[-1]), dtype)
+    u = (np.arange(w) + 0.5) / w
+    rows = max(1, strip_texels // w)
+    for y0 in range(0, h, rows):
+        y1 = min(y0 + rows, h)
+        uu, vv = np.meshgrid(u, (np.arange(y0, y1) + 0.5) / h)
+        d = cubemap.equirect_uv_to_dir(uu, vv)  # = cubemap.equirect_texel_dirs rows y0..y1
+        if layout == "MIRROR_BALL":
+            out[y0:y1] = sample_image(img, *dir_to_mirrorball(d))
+        elif layout == "ANGULAR":
+            out[y0:y1] = sample_image(img, *dir_to_angular(d))
+        else:
+            out[y0:y1] = cubemap.sample_cube(faces, blender_to_gl(d))
+    return out
 
 
 def from_latlong(latlong: np.ndarray, layout: str, size: int) -> np.ndarray:

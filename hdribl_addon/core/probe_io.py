@@ -7,9 +7,12 @@ three), .pfm, float .tif; 8/16-bit images (PNG, JPEG, integer TIFF) are accepted
 warning as sRGB-encoded LDR and decoded to linear.
 
 Hard cases: NaN, Inf and negative channels become 0 and are counted (``ProbeImage.bad``);
-latlongs wider than the cube needs are box-reduced while they are read, a strip of scanlines
-at a time, so a 16384 x 8192 probe never sits in memory as float (nor goes to the GPU: its
-upload alone would be 2 GiB). Errors are :class:`ProbeError` with a one-line message.
+probes larger than the cube needs are box-reduced while they are read, a strip of scanlines
+at a time — latlongs to :func:`latlong_width_for` (solid-angle weighted), balls and angular
+maps to half that side, crosses and face files to a quarter of it per face (in image space:
+:func:`_source_size_for`) — so a 16384-pixel probe of any layout never sits in memory as
+float (nor goes to the GPU: a 16384 x 8192 upload alone would be 2 GiB). Errors are
+:class:`ProbeError` with a one-line message.
 """
 from __future__ import annotations
 
@@ -173,12 +176,21 @@ def read_image(path: str) -> np.ndarray:
 def _reduced_latlong(r: _Reader, ow: int, counts: dict) -> tuple[np.ndarray, int]:
     """Read a latlong a strip at a time, sanitising and box-reducing to width ``ow`` (radiance
     averaged over solid angle; core/irradiance.py reduce_latlong does the same in one go)."""
+    oh = max(1, int(round(ow * r.height / r.width)))
+    return _reduced(r, oh, ow, counts, solid_angle=True)
+
+
+def _reduced(r: _Reader, oh: int, ow: int, counts: dict, solid_angle: bool) -> tuple[np.ndarray, int]:
+    """Read an image a strip of scanlines at a time, sanitising and box-reducing it to
+    (oh, ow): output texel (j, i) is the mean of input rows [floor(j h / oh), floor((j + 1) h
+    / oh)) x columns [floor(i w / ow), ...), rows weighted by their latlong solid angle if
+    ``solid_angle`` (a latlong), else plainly (a ball, angular map, cross or face, averaged in
+    image space). Memory: the output plus one strip of ``STRIP_ROWS`` input rows."""
     w, h = r.width, r.height
-    oh = max(1, int(round(ow * h / w)))
     rows = (np.arange(oh + 1) * h) // oh  # output row j = input rows [rows[j], rows[j+1])
     cols = (np.arange(ow) * w) // ow
     cnt = np.diff(np.append(cols, w)).astype(np.float64)
-    sa = cubemap.equirect_solid_angles(h, 1)[:, 0]
+    sa = cubemap.equirect_solid_angles(h, 1)[:, 0] if solid_angle else np.ones(h)
     out = np.empty((oh, ow, 3), np.float32)
     bad = 0
     j = 0
@@ -254,13 +266,19 @@ def load_probe(path: str, layout: str = "AUTO", cube_size: int | None = None) ->
             else:
                 px, bad = sanitize(r.all(), counts, inplace=True)
         elif layout == "FACES":
-            px, bad = _load_faces(path, r, counts)
+            px, bad = _load_faces(path, r, counts, cube_size, warnings)
         else:
             cw, ch = layouts.ASPECT[layout]
             if w * ch != h * cw or (layout in ("VCROSS", "HCROSS") and w % cw):
                 raise _layout_mismatch(path, w, h, layout)
-            src, bad = sanitize(r.all(), counts, inplace=True)
-            px = layouts.to_latlong(src, layout).astype(np.float32)
+            ow, oh = _source_size_for(layout, w, h, cube_size)
+            if (ow, oh) != (w, h):
+                src, bad = _reduced(r, oh, ow, counts, solid_angle=False)
+                warnings.append(f"{w}x{h} {layouts.LABELS[layout].lower()} reduced to {ow}x{oh} while read "
+                                f"for a {cube_size or 'default'} cube")
+            else:
+                src, bad = sanitize(r.all(), counts, inplace=True)
+            px = layouts.to_latlong(src, layout, dtype=np.float32)
     finally:
         r.close()
     px = np.ascontiguousarray(px, dtype=np.float32)  # sanitised (>= 0) and bilinear resampling keeps it so
@@ -271,27 +289,55 @@ def load_probe(path: str, layout: str = "AUTO", cube_size: int | None = None) ->
                       warnings=warnings, bad=counts, stats=probe_stats(px))
 
 
-def _load_faces(path: str, first: _Reader, counts: dict) -> tuple[np.ndarray, int]:
+def _source_size_for(layout: str, w: int, h: int, cube_size: int | None) -> tuple[int, int]:
+    """(width, height) a ball, angular map or cross is box-reduced to while it is read, so it
+    converts to a latlong no wider than :func:`latlong_width_for` (layouts.latlong_size_for:
+    a ball of side s gives an s x 2s latlong, a cross of face f a 2f x 4f one): side <= W/2,
+    face <= W/4. Crosses keep whole faces (the face edge is reduced, the cells stay aligned)."""
+    target = latlong_width_for(cube_size)
+    if layout in ("MIRROR_BALL", "ANGULAR"):
+        side = min(w, max(1, target // 2))
+        return side, side
+    cw, ch = layouts.ASPECT[layout]
+    f = min(w // cw, max(1, target // 4))
+    return cw * f, ch * f
+
+
+def _load_faces(path: str, first: _Reader, counts: dict, cube_size: int | None = None,
+                warnings: list | None = None) -> tuple[np.ndarray, int]:
     files = layouts.face_files(path)
     if not files:
         raise ProbeError(f"probe {_name(path)!r}: the Six Face Files layout needs a face name such as "
                          "name_px.exr (px/nx/py/ny/pz/nz, posx/negx..., right/left/top/bottom/front/back)")
     faces = []
     bad = 0
+    size = None
+    fmax = max(1, latlong_width_for(cube_size) // 4)  # as _source_size_for: face <= W/4
     for f in files:
         if os.path.abspath(f) == os.path.abspath(path):
-            img = first.all()
+            r, own = first, False
         else:
             if not os.path.isfile(f):
                 raise ProbeError(f"probe {_name(path)!r}: face file {_name(f)!r} not found")
-            img = read_image(f)
-        if img.shape[0] != img.shape[1] or (faces and img.shape != faces[0].shape):
-            raise ProbeError(f"probe {_name(path)!r}: face {_name(f)!r} is {img.shape[1]}x{img.shape[0]}; "
-                             "faces must be square and the same size")
-        img, b = sanitize(img, counts, inplace=True)
+            r, own = _Reader(f), True
+        try:
+            if r.width != r.height or (size is not None and (r.width, r.height) != size):
+                raise ProbeError(f"probe {_name(path)!r}: face {_name(f)!r} is {r.width}x{r.height}; "
+                                 "faces must be square and the same size")
+            size = (r.width, r.height)
+            if r.width > fmax:
+                img, b = _reduced(r, fmax, fmax, counts, solid_angle=False)
+            else:
+                img, b = sanitize(r.all(), counts, inplace=True)
+        finally:
+            if own:
+                r.close()
         bad += b
         faces.append(img)
-    return layouts.to_latlong(np.stack(faces), "FACES").astype(np.float32), bad
+    if size[0] > fmax and warnings is not None:
+        warnings.append(f"{size[0]}x{size[1]} faces reduced to {fmax}x{fmax} while read for a "
+                        f"{cube_size or 'default'} cube")
+    return layouts.to_latlong(np.stack(faces), "FACES", dtype=np.float32), bad
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:

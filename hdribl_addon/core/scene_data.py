@@ -88,7 +88,7 @@ class ProbeRequest:
 
     path: str
     storage: str = "FP32"  # RGBE8 | RGBE16 | FP16 | FP32
-    cube_size: int = 512
+    cube_size: int = 1024
     rotation: float = 0.0  # radians about world Z
     layout: str = "AUTO"  # AUTO | LATLONG | ANGULAR | MIRROR_BALL | VCROSS | HCROSS | FACES
     # SH9 | CONVOLUTION. Not part of the key: one cube serves both, each GPUProbe builds the
