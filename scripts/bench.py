@@ -406,34 +406,10 @@ def eevee_baseline(ctx):
 
 # --- runner -----------------------------------------------------------------------------------
 def _run_gpu(jobs):
-    """Run ``jobs()`` inside render() of a registered engine; returns its result."""
-    import bpy
+    """Run ``jobs()`` inside a GPU context (hdribl_addon/headless.py); returns its result."""
+    from hdribl_addon.headless import run_in_gpu_context
 
-    box = {}
-
-    class BenchEngine(bpy.types.RenderEngine):
-        bl_idname = "HDRIBL_BENCH"
-        bl_label = "hdribl bench"
-        bl_use_gpu_context = True
-
-        def render(self, depsgraph):
-            try:
-                box["result"] = jobs()
-            except Exception as exc:  # reported by the caller
-                box["error"] = exc
-
-    bpy.utils.register_class(BenchEngine)
-    scene = bpy.context.scene
-    scene.render.engine = BenchEngine.bl_idname
-    scene.render.resolution_x = scene.render.resolution_y = 4
-    scene.render.resolution_percentage = 100
-    try:
-        bpy.ops.render.render()
-    finally:
-        bpy.utils.unregister_class(BenchEngine)
-    if "error" in box:
-        raise box["error"]
-    return box["result"]
+    return run_in_gpu_context(jobs)
 
 
 # probe cases (cube storage formats, irradiance, caching) live in scripts/bench_probe.py

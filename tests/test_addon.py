@@ -15,7 +15,9 @@ BLENDER_EXT = os.path.join(bpy.utils.system_resource("SCRIPTS"), "addons_core", 
 
 
 def _snapshot():
-    types = {name for name in dir(bpy.types) if "hdribl" in name.lower() or "HDRIBL" in name}
+    # the tests' own GPU-context engine (hdribl_addon/headless.py) is not part of register()
+    types = {name for name in dir(bpy.types)
+             if "hdribl" in name.lower() and name != "HDRIBL_GPUContextEngine"}
     props = {(t, p) for t in ("Scene", "Material") for p in ("hdribl",) if hasattr(getattr(bpy.types, t), p)}
     compat = {p.__name__ for p in bpy.types.Panel.__subclasses__()
               if "HDRIBL" in getattr(p, "COMPAT_ENGINES", ()) and not p.__module__.startswith("hdribl_addon")}

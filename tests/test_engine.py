@@ -9,7 +9,8 @@ import bpy
 import numpy as np
 import pytest
 
-from hdribl_addon.core import cubemap, probe_io
+from hdribl_addon.core import cubemap, fresnel, probe_io
+from hdribl_addon.core.scene_data import sphere_hits
 
 W, H = 160, 100
 
@@ -76,21 +77,14 @@ def test_world_probe_background_and_mirror(addon, bundled_hdris, rotation):
     assert res.stats["probe"]["path"] == os.path.normpath(hdri)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     cam = bridge.render_camera(depsgraph, W, H)
-    d = cam.ray_directions()
+    o, d = cam.rays()
+    hit, _, n, cos_view = sphere_hits(o, d)
     img = probe_io.load_probe(hdri).pixels
-    o = cam.position
-    b = d @ o
-    disc = b * b - (o @ o - 1.0)
-    hit = disc > 0
-    t = -b - np.sqrt(np.where(hit, disc, 0.0))
-    n = o + t[..., None] * d
-    r = d - 2.0 * (d * n).sum(-1, keepdims=True) * n
     # Blender's Mapping node rotates the lookup vector: L(Rz(angle) d)
-    ref = cubemap.sample_equirect(img, cubemap.rotate_z(np.where(hit[..., None], r, d), rotation))
+    ref = cubemap.sample_equirect(img, cubemap.rotate_z(np.where(hit[..., None], fresnel.reflect(d, n), d), rotation))
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
-    edge = np.abs(np.sqrt(np.where(disc > 0, disc, 0)) ) < 0.35  # near the silhouette
-    bg = ~hit & (disc < -0.05)
-    inner = hit & ~edge
+    bg = ~hit  # the mesh is inscribed in the analytic sphere: a miss misses both
+    inner = hit & (cos_view > 0.3)  # away from the silhouette
     assert np.median(err[bg]) < 0.005, np.median(err[bg])
     assert np.median(err[inner]) < 0.025, np.median(err[inner])
     assert np.array_equal(res.display, res.hdr)  # NONE, 0 stops, no effects: Combined == HDR

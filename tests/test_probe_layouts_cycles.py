@@ -110,12 +110,14 @@ def ball_renders(tmp_path_factory):
             out[name] = (img, d)
     finally:
         world = scene.world
+        image = world.node_tree.nodes["Environment Texture"].image
         if previous is not None:
             bpy.context.window.scene = previous
         bpy.data.objects.remove(cam)
         bpy.data.cameras.remove(cam_data)
         bpy.data.scenes.remove(scene)
         bpy.data.worlds.remove(world)
+        bpy.data.images.remove(image)
     return ball, path, out
 
 

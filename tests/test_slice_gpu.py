@@ -4,11 +4,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hdribl_addon.core import cubemap, probe_io
+from hdribl_addon.core import cubemap, fresnel, probe_io
 from hdribl_addon.core.post_settings import PostSettings
 from hdribl_addon.core.scene_data import (
     CameraData, FrameData, InstanceData, MaterialData, ProbeRequest, look_at_view,
-    perspective_matrix, uv_sphere,
+    perspective_matrix, sphere_hits, uv_sphere,
 )
 
 W, H = 160, 120
@@ -57,18 +57,10 @@ def test_mirror_sphere_matches_reflection_reference(gpu_run, bundled_hdris):
     inst = InstanceData(mesh_key=sphere.key, matrix=np.eye(4), materials=(MaterialData("MIRROR"),))
     res = gpu_run(_render, path, cam, [inst], {sphere.key: sphere})
     # analytic reference: ray / unit sphere intersection, reflect, look up the latlong
-    d = cam.ray_directions()
-    o = cam.position
-    b = d @ o
-    disc = b * b - (o @ o - 1.0)
-    hit = disc > 0
-    t = -b - np.sqrt(np.where(hit, disc, 0.0))
-    p = o + t[..., None] * d
-    n = p / np.linalg.norm(p, axis=-1, keepdims=True)
-    r = d - 2.0 * (d * n).sum(-1, keepdims=True) * n
+    o, d = cam.rays()
+    hit, _, n, cos_view = sphere_hits(o, d)
     img = probe_io.load_probe(path).pixels
-    ref = cubemap.sample_equirect(img, r)
-    cos_view = -(d * n).sum(-1)
+    ref = cubemap.sample_equirect(img, fresnel.reflect(d, n))
     inner = hit & (cos_view > 0.3)  # away from the silhouette
     assert inner.sum() > 1000
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)[inner]

@@ -49,7 +49,8 @@ def test_panels_draw(addon, mode):
         ctx = SimpleNamespace(scene=scene, material=mat, engine="HDRIBL")
         for panel in ui.classes:
             assert panel.poll(ctx)
-            fake = SimpleNamespace(layout=Layout(drawn))
+            fake = SimpleNamespace(layout=Layout(drawn), toggle=getattr(panel, "toggle", ""),
+                                   fields=getattr(panel, "fields", ()))
             if hasattr(panel, "draw_header"):
                 panel.draw_header(fake, ctx)
             panel.draw(fake, ctx)

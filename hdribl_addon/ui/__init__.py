@@ -120,39 +120,36 @@ class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
                 box.label(text=f"Log-average {post['lw']:.4g}, min {post.get('lmin', 0):.3g}, max {post.get('lmax', 0):.4g}")
 
 
-class RENDER_PT_hdribl_bloom(HDRIBLPanel, bpy.types.Panel):
+class _EffectPanel(HDRIBLPanel):
+    """A Render-properties sub-panel with an on/off toggle in its header."""
+
+    bl_context = "render"
+    bl_options = {"DEFAULT_CLOSED"}
+    toggle = ""
+    fields: tuple = ()
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.hdribl, self.toggle, text="")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hdribl
+        layout.active = getattr(s, self.toggle)
+        _props(layout, s, self.fields)
+
+
+class RENDER_PT_hdribl_bloom(_EffectPanel, bpy.types.Panel):
     bl_label = "Bloom"
-    bl_context = "render"
-    bl_options = {"DEFAULT_CLOSED"}
-
-    def draw_header(self, context):
-        self.layout.prop(context.scene.hdribl, "use_bloom", text="")
-
-    def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        s = context.scene.hdribl
-        layout.active = s.use_bloom
-        _props(layout, s, ("bloom_threshold", "bloom_softness", "bloom_intensity", "bloom_levels",
-                           "bloom_falloff", "bloom_taps"))
+    toggle = "use_bloom"
+    fields = ("bloom_threshold", "bloom_softness", "bloom_intensity", "bloom_levels", "bloom_falloff", "bloom_taps")
 
 
-class RENDER_PT_hdribl_vignette(HDRIBLPanel, bpy.types.Panel):
+class RENDER_PT_hdribl_vignette(_EffectPanel, bpy.types.Panel):
     bl_label = "Vignette"
-    bl_context = "render"
-    bl_options = {"DEFAULT_CLOSED"}
-
-    def draw_header(self, context):
-        self.layout.prop(context.scene.hdribl, "use_vignette", text="")
-
-    def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        s = context.scene.hdribl
-        layout.active = s.use_vignette
-        _props(layout, s, ("vignette_strength", "vignette_radius", "vignette_softness"))
+    toggle = "use_vignette"
+    fields = ("vignette_strength", "vignette_radius", "vignette_softness")
 
 
 class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
