@@ -138,6 +138,7 @@ def post_settings(scene) -> PostSettings:
 
 
 NO_MATERIAL = MaterialData(brdf="DIFFUSE", color=(0.8, 0.8, 0.8))
+HOLDOUT = MaterialData(brdf="HOLDOUT")
 
 
 def _input(node, *names, default=None):
@@ -261,8 +262,6 @@ class SceneBridge:
             obj = inst.object
             if obj.type not in MESH_LIKE:
                 continue
-            if getattr(obj, "is_holdout", False) or getattr(obj, "hide_render", False):
-                continue
             key = _geometry_key(obj)
             if key not in meshes:
                 name = obj.original.name if obj.original is not None else obj.name
@@ -278,7 +277,10 @@ class SceneBridge:
                     finally:
                         obj.to_mesh_clear()
                     self.extractions += 1
-            mats = tuple(material_data(slot.material) for slot in obj.material_slots) or (NO_MATERIAL,)
+            if getattr(obj, "is_holdout", False):  # Object > Visibility > Holdout
+                mats = (HOLDOUT,) * max(1, len(obj.material_slots))
+            else:
+                mats = tuple(material_data(slot.material) for slot in obj.material_slots) or (NO_MATERIAL,)
             instances.append(InstanceData(mesh_key=key, matrix=np.array(inst.matrix_world, dtype=np.float64),
                                           materials=mats))
         self._dirty = set()
@@ -288,7 +290,8 @@ class SceneBridge:
         scene = depsgraph.scene
         meshes, instances = self.geometry(depsgraph, previous)
         return FrameData(camera=camera, probe=probe_request(scene), post=post_settings(scene),
-                         meshes=meshes, instances=instances, time=time, dt=dt)
+                         meshes=meshes, instances=instances, time=time, dt=dt,
+                         transparent_background=bool(scene.render.film_transparent))
 
 
 # --- cameras ---------------------------------------------------------------------------------

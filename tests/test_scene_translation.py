@@ -212,3 +212,40 @@ def test_resolution_percentage_lens_shift_and_border(addon, bundled_hdris):
     y0, y1 = math.floor(0.5 * h), h
     assert cropped.hdr.shape == (y1 - y0, x1 - x0, 4)
     assert np.array_equal(cropped.hdr, res.hdr[y0:y1, x0:x1])
+
+
+def test_holdout_and_transparent_film(addon, bundled_hdris):
+    """Holdout objects cut a hole (alpha 0) and hide what is behind; with Film > Transparent
+    the background is (0, 0, 0, 0). Alpha-0 pixels are not part of the frame's luminance."""
+    hdri = [p for p in bundled_hdris if "courtyard" in p][0]
+    scene = _base(hdri)
+    scene.hdribl.exposure_mode = "AUTO"
+    scene.hdribl.tonemap = "REINHARD_RGB"
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=64, ring_count=32, radius=1.0)
+    bpy.ops.object.shade_smooth()
+    bpy.context.object.data.materials.append(_mat("Mirror"))
+    bpy.ops.mesh.primitive_cube_add(size=0.5, location=(0.0, -1.5, 0.0))  # in front of the sphere
+    cube = bpy.context.object
+    cube.is_holdout = True
+    res = _render()
+    o, d = res.camera.rays()
+    hit, _, _, cos_view = sphere_hits(o, d)
+    centre = res.hdr[H // 2, W // 2]
+    assert np.array_equal(centre, np.zeros(4)) and np.array_equal(res.display[H // 2, W // 2], np.zeros(4))
+    assert (res.hdr[~hit, 3] == 1.0).all()
+    visible = res.hdr[..., 3] > 0
+    lum = res.hdr[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    lw = np.exp(np.mean(np.log(1e-5 + lum[visible])))
+    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-4)
+    # transparent film: only the sphere is light, the background is empty
+    scene.render.film_transparent = True
+    cube.is_holdout = False
+    cube.hide_render = True
+    res = _render()
+    assert (res.hdr[~hit] == 0).all() and (res.display[~hit] == 0).all()
+    inner = hit & (cos_view > 0.2)
+    assert (res.display[inner, 3] == 1.0).all() and res.display[inner, :3].mean() > 0.05
+    lum = res.hdr[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    lw = np.exp(np.mean(np.log(1e-5 + lum[res.hdr[..., 3] > 0])))
+    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-4)
+    assert np.isfinite(res.display).all()

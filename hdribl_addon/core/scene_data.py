@@ -16,7 +16,7 @@ from .post_settings import PostSettings
 class MaterialData:
     """One material slot as the engine shades it (``material.hdribl``)."""
 
-    brdf: str = "MIRROR"  # MIRROR | GLASS | DIFFUSE | PORCELAIN
+    brdf: str = "MIRROR"  # MIRROR | GLASS | DIFFUSE | PORCELAIN | HOLDOUT (objects set as holdout)
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     ior: float = 1.5
     use_exact_fresnel: bool = False  # GLASS / PORCELAIN: dielectric equations, not Schlick
@@ -107,6 +107,7 @@ class FrameData:
     instances: list[InstanceData] = field(default_factory=list)
     time: float = 0.0  # seconds (scene time in renders, wall clock in the viewport)
     dt: float = 0.0  # seconds since the previous frame of the same view (0 = first frame)
+    transparent_background: bool = False  # Blender's Film > Transparent: background alpha 0
 
 
 def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:

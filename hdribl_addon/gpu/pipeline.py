@@ -24,7 +24,7 @@ BACKGROUND = sl.ShaderSpec(
     name="hdribl_background",
     sources=probe_gpu.PROBE_SOURCES + ("background_frag.glsl",),
     samplers=probe_gpu.PROBE_SAMPLERS,
-    push=(("MAT4", "inv_viewproj"),),
+    push=(("MAT4", "inv_viewproj"), ("FLOAT", "bg_alpha")),
 )
 
 OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n"
@@ -142,6 +142,7 @@ class Pipeline:
         def bind_bg(s):
             probe.bind(s)
             s.uniform_float("inv_viewproj", _gl_matrix(np.linalg.inv(viewproj)))
+            s.uniform_float("bg_alpha", 0.0 if frame.transparent_background else 1.0)
 
         with fb.bind():
             fb.clear(color=(0.0, 0.0, 0.0, 1.0), depth=1.0)

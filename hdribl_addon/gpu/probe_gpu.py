@@ -226,10 +226,17 @@ class ProbeCache:
         return hit
 
 
-def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False) -> np.ndarray:
+def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_filter: bool = False) -> np.ndarray:
     """``probe_radiance(d)`` (or ``probe_irradiance(d)``) on the GPU at directions (..., 3):
-    the shaders' own answer, for tests and the benchmark. Returns (..., 3) float32."""
+    the shaders' own answer, for tests and the benchmark. Returns (..., 3) float32.
+
+    ``naive_filter`` (RGBE storages only; never used by the engine): probe_radiance built with
+    PROBE_RGBE_NAIVE_FILTER, which lets the hardware filter blend the *encoded* texels and
+    decodes the blend (shaders/probe_sample.glsl); valid only away from face edges."""
     import gpu
+
+    if naive_filter and (irradiance or probe.storage not in rgbe.MANTISSA_BITS):
+        raise ValueError("naive_filter needs an RGBE probe and probe_radiance (irradiance=False)")
 
     d = np.asarray(dirs, np.float32)
     flat = d.reshape(-1, 3)
@@ -241,6 +248,7 @@ def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False) -> np.
     out = gpu.types.GPUTexture((w, h), format="RGBA32F")
     fb = gpu.types.GPUFrameBuffer(color_slots=(out,))
     defines = probe.defines + ((("EVAL_IRRADIANCE", 1),) if irradiance else ())
+    defines += (("PROBE_RGBE_NAIVE_FILTER", 1),) if naive_filter else ()
     spec = sl.ShaderSpec(
         name="hdribl_probe_eval",
         sources=PROBE_SOURCES + (IRRADIANCE_SOURCES if irradiance else ()) + ("probe_eval_frag.glsl",),

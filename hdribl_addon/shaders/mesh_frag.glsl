@@ -10,6 +10,11 @@
  * near the silhouette is kept as is (the BRDFs clamp cos(theta) to [0, 1]). */
 void main()
 {
+#ifdef BRDF_HOLDOUT
+  /* holdout: a hole in the image (zero alpha) that still hides what is behind it */
+  out_color = vec4(0.0);
+  return;
+#endif
   vec3 n = normalize(world_nor);
   /* eye -> surface; cam_pos.w = 0: orthographic camera, cam_pos.xyz = its view direction */
   vec3 v = cam_pos.w > 0.0 ? normalize(world_pos - cam_pos.xyz) : normalize(cam_pos.xyz);

@@ -27,9 +27,14 @@ vec4 stats_combine(vec4 a, vec4 b)
   return vec4(a.x + b.x, min(a.y, b.y), max(a.z, b.z), a.w + b.w);
 }
 
-/* One pixel: NaN/Inf luminance is left out; negative channels count as black. */
-vec4 stats_pixel(vec3 rgb)
+/* One pixel: NaN/Inf luminance is left out; negative channels count as black; alpha 0
+ * (transparent film background, holdout objects) is no light of the frame and is left out. */
+vec4 stats_pixel(vec4 texel)
 {
+  if (!(texel.a > 0.0)) {
+    return stats_identity();
+  }
+  vec3 rgb = texel.rgb;
   float raw = luminance(rgb);
   if (isnan(raw) || isinf(raw)) {
     return stats_identity();

@@ -27,10 +27,11 @@ void main()
     for (int i = 0; i < TILE; i += GROUP) {
       ivec2 p = (base + ivec2(i, j)) * stride;
       if (p.x < size.x && p.y < size.y) {
-        vec3 rgb = texelFetch(src, p, 0).rgb;
+        vec4 texel = texelFetch(src, p, 0);
+        vec3 rgb = texel.rgb;
         float raw = luminance(rgb);
         float l = luminance(max(rgb, vec3(0.0)));
-        if (!isnan(raw) && !isinf(raw) && l > 0.0) {
+        if (texel.a > 0.0 && !isnan(raw) && !isinf(raw) && l > 0.0) {
           int b = clamp(int(floor((log2(l) - HIST_LOG2_MIN) * scale)), 0, HIST_BINS - 1);
           atomicAdd(s_hist[b], 1u);
         }

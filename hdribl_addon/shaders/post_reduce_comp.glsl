@@ -16,7 +16,7 @@ void main()
     for (int i = 0; i < TILE; i += GROUP) {
       ivec2 p = base + ivec2(i, j);
       if (p.x < size.x && p.y < size.y) {
-        acc = stats_combine(acc, stats_pixel(texelFetch(src, p, 0).rgb));
+        acc = stats_combine(acc, stats_pixel(texelFetch(src, p, 0)));
       }
     }
   }

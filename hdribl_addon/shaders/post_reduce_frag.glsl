@@ -10,7 +10,7 @@ void main()
       ivec2 p = o + ivec2(i, j);
       if (p.x < size.x && p.y < size.y) {
 #ifdef REDUCE_FIRST
-        acc = stats_combine(acc, stats_pixel(texelFetch(src, p, 0).rgb));
+        acc = stats_combine(acc, stats_pixel(texelFetch(src, p, 0)));
 #else
         acc = stats_combine(acc, texelFetch(src, p, 0));
 #endif

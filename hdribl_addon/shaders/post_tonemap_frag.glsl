@@ -4,7 +4,8 @@
  * the sRGB encoding. */
 void main()
 {
-  vec3 c = sanitize(texelFetch(hdr, ivec2(gl_FragCoord.xy), 0).rgb);
+  vec4 src = texelFetch(hdr, ivec2(gl_FragCoord.xy), 0);
+  vec3 c = sanitize(src.rgb);
 #if !defined(TONEMAP_NONE)
   c = max(c, vec3(0.0));
 #endif
@@ -27,5 +28,7 @@ void main()
   float l = luminance(c);
   c *= l > 0.0 ? 1.0 / (l + 1.0) : 0.0; /* eq. (1): c * (L / (L + 1)) / L */
 #endif
-  out_color = vec4(c, 1.0);
+  /* premultiplied alpha from the scene pass: transparent film and holdouts stay (0, 0, 0, 0) */
+  float a = clamp(src.a, 0.0, 1.0);
+  out_color = vec4(c * a, a);
 }
