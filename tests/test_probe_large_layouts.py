@@ -10,25 +10,9 @@ import numpy as np
 import pytest
 
 from hdribl_addon.core import cubemap, layouts, probe_io
-from hdribl_addon.core.oiio import oiio
+from test_probe_layouts import _smooth_latlong, _write  # the same synthetic probe and writer
 
 DIRS = cubemap.normalize(np.random.default_rng(9).normal(size=(4000, 3)))
-
-
-def _smooth_latlong(h=128, w=256):
-    d = cubemap.equirect_texel_dirs(h, w)
-    return np.stack([1.5 + d[..., 0] + 0.3 * d[..., 1] * d[..., 2],
-                     1.5 + d[..., 1] + 0.2 * d[..., 0] ** 2,
-                     1.5 + d[..., 2] - 0.4 * d[..., 0] * d[..., 1]], -1)
-
-
-def _write(path, img):
-    OIIO = oiio()
-    img = np.ascontiguousarray(img, np.float32)
-    out = OIIO.ImageOutput.create(str(path))
-    out.open(str(path), OIIO.ImageSpec(img.shape[1], img.shape[0], img.shape[2], OIIO.FLOAT))
-    out.write_image(img)
-    out.close()
 
 
 @pytest.mark.parametrize("layout,size,rep,reduced", [("MIRROR_BALL", 512, 4, (128, 128)),
