@@ -6,7 +6,10 @@ turn it on), so a 4K render does not hold two extra float frames in memory by de
 """
 from __future__ import annotations
 
-_state = {"capture": False, "last": None, "count": 0}
+from collections import deque
+
+HISTORY = 1024  # statistics of this many recent frames are kept (an animation's exposure curve)
+_state = {"capture": False, "last": None, "count": 0, "history": deque(maxlen=HISTORY)}
 
 
 def capture_images(on: bool = True) -> None:
@@ -22,6 +25,7 @@ def record(result) -> None:
     """Called by the engine after each frame with a gpu.pipeline.FrameResult."""
     _state["last"] = result
     _state["count"] += 1
+    _state["history"].append(result.stats)
 
 
 def last_frame():
@@ -31,3 +35,8 @@ def last_frame():
 
 def frame_count() -> int:
     return _state["count"]
+
+
+def history() -> list[dict]:
+    """Statistics of the recent frames, oldest first (at most HISTORY)."""
+    return list(_state["history"])

@@ -144,3 +144,38 @@ def test_world_environment_mapping_projection_and_packed_image(addon, bundled_hd
     assert packed != os.path.normpath(hdri) and open(packed, "rb").read() == open(hdri, "rb").read()
     scene.hdribl.probe = hdri  # an explicit probe wins over the World
     assert bridge.probe_request(scene).layout == "AUTO"
+
+
+def test_animation_adapts_in_scene_time(addon, bundled_hdris, tmp_path):
+    """render(animation=True): each frame's dt comes from the scene's fps, the first frame
+    starts at its target, later frames move towards a new target without overshooting."""
+    from hdribl_addon import frames
+
+    scene = _scene([p for p in bundled_hdris if "sunset" in p][0], mirror_sphere=False)
+    s = scene.hdribl
+    s.exposure_mode, s.tonemap, s.use_bloom = "AUTO", "REINHARD_RGB", False
+    s.cube_size = 128
+    cam = scene.camera
+    # frames 1-2 look at the dark ground, frames 3-8 at the bright sky
+    for f, pitch in ((1, 0.2), (2, 0.2), (3, math.pi * 0.9), (8, math.pi * 0.9)):
+        cam.rotation_euler = (pitch, 0.0, 0.0)
+        cam.keyframe_insert("rotation_euler", frame=f)
+    for fc in cam.animation_data.action.fcurves if hasattr(cam.animation_data.action, "fcurves") else ():
+        for k in fc.keyframe_points:
+            k.interpolation = "CONSTANT"
+    scene.frame_start, scene.frame_end = 1, 8
+    scene.render.fps, scene.render.fps_base = 24, 1.0
+    scene.render.filepath = str(tmp_path / "f_")
+    scene.render.image_settings.file_format = "PNG"
+    n = len(frames.history())
+    bpy.ops.render.render(animation=True)
+    post = [h["post"] for h in frames.history()[n:]]
+    assert len(post) == 8
+    cur = [p["exposure_stops"] for p in post]
+    tgt = [p["target_stops"] for p in post]
+    assert cur[0] == pytest.approx(tgt[0])  # first frame starts at its target
+    assert tgt[2] < tgt[1] - 1.0  # the sky is brighter: a lower target
+    assert cur[2] > tgt[2]  # adaptation takes time ...
+    assert all(a >= b - 1e-9 for a, b in zip(cur[2:], cur[3:]))  # ... moving down monotonically
+    assert all(c >= tgt[-1] - 1e-6 for c in cur)  # never overshooting
+    assert all(np.isfinite(cur))
