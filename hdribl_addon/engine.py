@@ -28,19 +28,11 @@ def _finite(a: np.ndarray) -> tuple[np.ndarray, int]:
     return a, n
 
 
-_FINAL_PIPELINE = []
-
-
 def final_pipeline():
-    """One pipeline for all final renders of the process. Its GPU objects (targets, meshes,
-    probes) are created and freed only inside render(), where a GPU context is active: an
-    engine instance that owned them would free them outside any context when Blender deletes
-    it after the render, which crashes later renders."""
-    if not _FINAL_PIPELINE:
-        from .gpu.pipeline import Pipeline
+    """The process-wide pipeline of final renders (gpu/pipeline.py shared_pipeline)."""
+    from .gpu.pipeline import shared_pipeline
 
-        _FINAL_PIPELINE.append(Pipeline())
-    return _FINAL_PIPELINE[0]
+    return shared_pipeline("final")
 
 
 class FinalRender:

@@ -460,7 +460,16 @@ def main(argv=None) -> int:
 
     results = run_cases(False)
     if any(CASES[n][1] for n in names):
-        results.update(_run_gpu(lambda: run_cases(True)))
+        def gpu_cases():
+            from hdribl_addon.gpu import pipeline
+
+            try:
+                return run_cases(True)
+            finally:
+                ctx._tex = None
+                pipeline.release_all()  # inside the GPU context, before the process exits
+
+        results.update(_run_gpu(gpu_cases))
     results = {n: results[n] for n in names}
     for n, r in results.items():
         print(f"{n}: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.items()))

@@ -96,6 +96,18 @@ def main(argv: list[str] | None = None) -> int:
     except CLIError as exc:
         print(f"render.py: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        _release_gpu()
+
+
+def _release_gpu() -> None:
+    """Free the engine's cached GPU objects inside a GPU context before the process exits."""
+    mod = sys.modules.get("hdribl_addon.gpu.pipeline")
+    if mod is None:
+        return
+    from hdribl_addon.headless import run_in_gpu_context
+
+    run_in_gpu_context(mod.release_all)
 
 
 def run(args) -> int:

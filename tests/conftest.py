@@ -29,8 +29,20 @@ def gpu_run():
     """``gpu_run(fn, *args)``: fn's result, computed inside a GPU context."""
     from hdribl_addon import headless
 
-    yield headless.run_in_gpu_context
-    headless.unregister()
+    return headless.run_in_gpu_context
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _release_gpu_at_exit():
+    """After the session, free the cached GPU objects inside a GPU context (else Blender
+    reports them as leaked memory at exit)."""
+    yield
+    pipeline = sys.modules.get("hdribl_addon.gpu.pipeline")
+    if pipeline is not None:
+        from hdribl_addon import headless
+
+        headless.run_in_gpu_context(pipeline.release_all)
+        headless.unregister()
 
 
 @pytest.fixture(scope="session")

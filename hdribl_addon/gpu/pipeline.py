@@ -90,6 +90,7 @@ class _MeshBatches:
 
 
 _SHARED_PROBES = []
+_SHARED_PIPELINES: dict = {}
 
 
 def shared_probe_cache() -> probe_gpu.ProbeCache:
@@ -98,6 +99,28 @@ def shared_probe_cache() -> probe_gpu.ProbeCache:
     if not _SHARED_PROBES:
         _SHARED_PROBES.append(probe_gpu.ProbeCache())
     return _SHARED_PROBES[0]
+
+
+def shared_pipeline(name: str) -> "Pipeline":
+    """A process-wide pipeline (the final renders use one). Its GPU objects are created and
+    freed only inside render(), where a GPU context is active: an engine instance owning them
+    would free them outside any context when Blender deletes it after the render, which
+    crashes later renders."""
+    if name not in _SHARED_PIPELINES:
+        _SHARED_PIPELINES[name] = Pipeline()
+    return _SHARED_PIPELINES[name]
+
+
+def release_all() -> None:
+    """Free every cached GPU object (pipelines, probes, shaders, batches). Call it inside a GPU
+    context (e.g. hdribl_addon.headless.run_in_gpu_context) before a script exits, so Blender
+    does not report them as leaked."""
+    import gc
+
+    _SHARED_PIPELINES.clear()
+    _SHARED_PROBES.clear()
+    sl.release_caches()
+    gc.collect()
 
 
 class Pipeline:

@@ -19,6 +19,12 @@ _shader_cache: dict = {}
 _batch_cache: dict = {}
 
 
+def release_caches() -> None:
+    """Drop the compiled shaders and batches (see pipeline.release_all)."""
+    _batch_cache.clear()
+    _shader_cache.clear()
+
+
 def glsl(name: str) -> str:
     """Text of ``shaders/<name>`` (cached)."""
     if name not in _source_cache:
