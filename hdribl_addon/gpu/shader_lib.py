@@ -109,16 +109,12 @@ def shader(spec: ShaderSpec):
 
 def fullscreen_batch(sh):
     """A batch of one triangle covering the viewport, for a shader with ``pos`` (VEC2)."""
-    key = id(sh)
-    b = _batch_cache.get(key)
+    b = _batch_cache.get(id(sh))
     if b is None:
-        import gpu
         from gpu_extras.batch import batch_for_shader
 
-        b = batch_for_shader(sh, "TRIS", {"pos": ((-1.0, -1.0), (3.0, -1.0), (-1.0, 3.0))})
-        _batch_cache[key] = (b, gpu)
-        return b
-    return b[0]
+        b = _batch_cache[id(sh)] = batch_for_shader(sh, "TRIS", {"pos": ((-1.0, -1.0), (3.0, -1.0), (-1.0, 3.0))})
+    return b
 
 
 def draw_fullscreen(sh, framebuffer, width: int, height: int, bind=None) -> None:
@@ -178,12 +174,4 @@ def set_float(sh, name: str, value) -> None:
     try:
         sh.uniform_float(name, value)
     except ValueError:  # "uniform <name> not found": optimised out of this variant
-        pass
-
-
-def set_int(sh, name: str, value) -> None:
-    """``sh.uniform_int`` that tolerates a uniform the compiler removed."""
-    try:
-        sh.uniform_int(name, value)
-    except ValueError:
         pass
