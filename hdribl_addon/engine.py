@@ -125,6 +125,15 @@ class ViewportSession:
         return self.pipeline.display_texture, result.stats
 
 
+def viewport_pixel_size(scene, display_pixel_size: float = 1.0) -> int:
+    """Render > Performance > Viewport Pixel Size: the viewport renders at 1/n of the region
+    and is stretched to it (Automatic = the display's pixel size, 2 on HiDPI screens)."""
+    value = scene.render.preview_pixel_size
+    if value == "AUTO":
+        return max(1, int(round(display_pixel_size)))
+    return max(1, int(value))
+
+
 class HDRIBLRenderEngine(bpy.types.RenderEngine):
     bl_idname = "HDRIBL"
     bl_label = "HDR IBL"
@@ -151,8 +160,10 @@ class HDRIBLRenderEngine(bpy.types.RenderEngine):
         if getattr(self, "_hdribl_view", None) is None:
             self._hdribl_view = ViewportSession()
         region = context.region
+        scale = viewport_pixel_size(depsgraph.scene, context.preferences.system.pixel_size)
+        w, h = max(1, region.width // scale), max(1, region.height // scale)
         try:
-            tex, stats = self._hdribl_view.draw(depsgraph, context.region_data, region.width, region.height)
+            tex, stats = self._hdribl_view.draw(depsgraph, context.region_data, w, h)
         except (bridge.BridgeError, ProbeError) as exc:
             if self._hdribl_view.error != str(exc):
                 self._hdribl_view.error = str(exc)

@@ -61,3 +61,13 @@ def test_viewport_matches_final_render(addon, gpu_run, bundled_hdris):
     assert scene.render.engine == "HDRIBL"
     assert np.abs(view - final).max() < 1e-6
     assert n0 == 2 and n1 == 2 and n2 == 3  # only the tagged object was read again
+
+
+def test_viewport_pixel_size(addon):
+    from hdribl_addon.engine import viewport_pixel_size
+
+    scene = bpy.context.scene
+    scene.render.preview_pixel_size = "AUTO"
+    assert viewport_pixel_size(scene, 1.0) == 1 and viewport_pixel_size(scene, 2.0) == 2
+    scene.render.preview_pixel_size = "4"
+    assert viewport_pixel_size(scene, 2.0) == 4

@@ -152,6 +152,18 @@ class RENDER_PT_hdribl_vignette(_EffectPanel, bpy.types.Panel):
     fields = ("vignette_strength", "vignette_radius", "vignette_softness")
 
 
+class RENDER_PT_hdribl_performance(HDRIBLPanel, bpy.types.Panel):
+    bl_label = "Performance"
+    bl_context = "render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(context.scene.render, "preview_pixel_size", text="Viewport Pixel Size")
+
+
 class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
     bl_label = "HDR IBL"
     bl_context = "material"
@@ -174,7 +186,7 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
 
 
 classes = (RENDER_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
-           MATERIAL_PT_hdribl)
+           RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
 
 
 def register():
