@@ -238,17 +238,19 @@ def _sphere_material(kind: str):
     return mat
 
 
-def make_world(hdri_path: str, name: str = "hdribl_ref_world", strength: float = 1.0):
-    """World whose Background is an Environment Texture (equirect, linear) of ``hdri_path``."""
+def make_world(hdri_path: str, name: str = "hdribl_ref_world", strength: float = 1.0,
+               projection: str = "EQUIRECTANGULAR", check_existing: bool = True):
+    """World whose Background is an Environment Texture (linear interpolation) of ``hdri_path``
+    with the node's ``projection`` ('EQUIRECTANGULAR' or 'MIRROR_BALL')."""
     world = bpy.data.worlds.new(name)
     if world.node_tree is None:     # Blender 5.0 always gives new worlds a node tree
         world.use_nodes = True
     nt = world.node_tree
     nt.nodes.clear()
     env = nt.nodes.new("ShaderNodeTexEnvironment")
-    env.image = bpy.data.images.load(hdri_path, check_existing=True)
+    env.image = bpy.data.images.load(hdri_path, check_existing=check_existing)
     env.interpolation = "Linear"
-    env.projection = "EQUIRECTANGULAR"
+    env.projection = projection
     bg = nt.nodes.new("ShaderNodeBackground")
     bg.inputs["Strength"].default_value = strength
     out = nt.nodes.new("ShaderNodeOutputWorld")

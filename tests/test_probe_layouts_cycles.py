@@ -61,20 +61,7 @@ def _write_exr(path: str, img: np.ndarray) -> None:
 
 
 def _ball_world(path: str):
-    world = bpy.data.worlds.new("hdribl_ball_ref_world")
-    if world.node_tree is None:
-        world.use_nodes = True
-    nt = world.node_tree
-    nt.nodes.clear()
-    env = nt.nodes.new("ShaderNodeTexEnvironment")
-    env.image = bpy.data.images.load(path, check_existing=False)
-    env.interpolation = "Linear"
-    env.projection = "MIRROR_BALL"
-    bg = nt.nodes.new("ShaderNodeBackground")
-    out = nt.nodes.new("ShaderNodeOutputWorld")
-    nt.links.new(env.outputs["Color"], bg.inputs["Color"])
-    nt.links.new(bg.outputs["Background"], out.inputs["Surface"])
-    return world
+    return cr.make_world(path, name="hdribl_ball_ref_world", projection="MIRROR_BALL", check_existing=False)
 
 
 def _rel(a, b):
