@@ -23,6 +23,7 @@ bench: $(PY)
 	$(PY) scripts/bench.py --json out/bench.json
 
 extension: $(PY)
+	mkdir -p dist
 	$(PY) $$($(PY) -c "import bpy; print(bpy.utils.system_resource('SCRIPTS'))")/addons_core/bl_pkg/cli/blender_ext.py \
 		build --source-dir . --output-dir dist
 
