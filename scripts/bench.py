@@ -474,6 +474,7 @@ def main(argv=None) -> int:
     for n, r in results.items():
         print(f"{n}: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.items()))
     if a.json:
+        os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
         with open(a.json, "w", encoding="utf-8") as f:
             json.dump(dict(size=[w, h], results=results), f, indent=1, default=float)
     return 0
