@@ -27,19 +27,14 @@ def _spec(sum_pass: bool, tile: int) -> sl.ShaderSpec:
     defines = (("GROUP", GROUP), ("TILE", tile), ("HIST_BINS", lum.HIST_BINS),
                ("HIST_LOG2_MIN", "(%r)" % float(lum.HIST_LOG2_MIN)),
                ("HIST_LOG2_MAX", "(%r)" % float(lum.HIST_LOG2_MAX)))
-    return sl.ShaderSpec(
+    return sl.compute_spec(
         name="hdribl_histogram",
         sources=("post_common.glsl", "post_histogram_comp.glsl"),
         samplers=((0, "FLOAT_2D", "src"),),
         images=((0, "R32F", "FLOAT_2D", "dst", ("WRITE",)),),
         push=() if sum_pass else (("INT", "stride"),),
         defines=defines + ((("HIST_SUM", 1),) if sum_pass else ()),
-        compute=True,
         local_group_size=(SUM_GROUP, 1, 1) if sum_pass else (GROUP, GROUP, 1),
-        outputs=(),
-        vertex=(),
-        vertex_in=(),
-        varyings=(),
     )
 
 

@@ -24,18 +24,13 @@ FACTOR = 4
 
 
 def _comp_spec(first: bool, tile: int) -> sl.ShaderSpec:
-    return sl.ShaderSpec(
+    return sl.compute_spec(
         name="hdribl_reduce_comp",
         sources=("post_common.glsl", "post_reduce_comp.glsl"),
         samplers=((0, "FLOAT_2D", "src"),),
         images=((0, "RGBA32F", "FLOAT_2D", "dst", ("WRITE",)),),
         defines=(("GROUP", GROUP), ("TILE", tile)) + ((("REDUCE_FIRST", 1),) if first else ()),
-        compute=True,
         local_group_size=(GROUP, GROUP, 1),
-        outputs=(),
-        vertex=(),
-        vertex_in=(),
-        varyings=(),
     )
 
 

@@ -61,6 +61,11 @@ class ShaderSpec:
     local_group_size: tuple = (16, 16, 1)
 
 
+def compute_spec(**fields) -> ShaderSpec:
+    """A ShaderSpec for a compute shader: no vertex stage, varyings or fragment outputs."""
+    return ShaderSpec(compute=True, outputs=(), vertex=(), vertex_in=(), varyings=(), **fields)
+
+
 def _build(spec: ShaderSpec):
     import gpu
 
