@@ -55,6 +55,23 @@ ivec2 cube_atlas_texel(int face, ivec2 p, int n)
   return ivec2(p.x, p.y + face * n);
 }
 
+/* Bilinear footprint of direction d on an n x 6n cube atlas: the four atlas texels around the
+ * sample point (t00, t10, t01, t11; seamless, see cube_atlas_texel) and the weights w, to be
+ * combined as mix(mix(t00, t10, w.x), mix(t01, t11, w.x), w.y) after decoding each texel.
+ * core/cubemap.py sample_cube is the fp64 reference. */
+void cube_bilinear(vec3 d, int n, out ivec2 t00, out ivec2 t10, out ivec2 t01, out ivec2 t11, out vec2 w)
+{
+  int face;
+  vec2 xy = cube_face_st(d, face) * float(n) - 0.5;
+  vec2 f = floor(xy);
+  w = xy - f;
+  ivec2 p = ivec2(f);
+  t00 = cube_atlas_texel(face, p, n);
+  t10 = cube_atlas_texel(face, p + ivec2(1, 0), n);
+  t01 = cube_atlas_texel(face, p + ivec2(0, 1), n);
+  t11 = cube_atlas_texel(face, p + ivec2(1, 1), n);
+}
+
 /* Blender's Environment Texture 'Equirectangular' mapping; v = 0 is the image's top row. */
 vec2 dir_to_equirect(vec3 d)
 {

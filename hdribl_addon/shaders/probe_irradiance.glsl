@@ -27,18 +27,11 @@ vec3 irr_sh9(vec3 n)
 
 vec3 irr_cube(vec3 d)
 {
-  int n = textureSize(irr, 0).x;
-  int face;
-  vec2 st = cube_face_st(d, face);
-  vec2 xy = st * float(n) - 0.5;
-  vec2 f = floor(xy);
-  vec2 w = xy - f;
-  ivec2 p = ivec2(f);
-  vec3 a = texelFetch(irr, cube_atlas_texel(face, p, n), 0).rgb;
-  vec3 b = texelFetch(irr, cube_atlas_texel(face, p + ivec2(1, 0), n), 0).rgb;
-  vec3 c = texelFetch(irr, cube_atlas_texel(face, p + ivec2(0, 1), n), 0).rgb;
-  vec3 e = texelFetch(irr, cube_atlas_texel(face, p + ivec2(1, 1), n), 0).rgb;
-  return mix(mix(a, b, w.x), mix(c, e, w.x), w.y);
+  ivec2 t00, t10, t01, t11;
+  vec2 w;
+  cube_bilinear(d, textureSize(irr, 0).x, t00, t10, t01, t11, w);
+  return mix(mix(texelFetch(irr, t00, 0).rgb, texelFetch(irr, t10, 0).rgb, w.x),
+             mix(texelFetch(irr, t01, 0).rgb, texelFetch(irr, t11, 0).rgb, w.x), w.y);
 }
 
 vec3 probe_irradiance(vec3 n)

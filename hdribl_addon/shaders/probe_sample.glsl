@@ -17,9 +17,9 @@
  * neighbouring face's texels in the atlas, so stay inside a face) and the blend is decoded,
  * with its fractional exponent kept (core/rgbe.py filter_encoded_naive). */
 
-vec3 probe_fetch_face(int face, ivec2 p, int n)
+vec3 probe_fetch(ivec2 t)
 {
-  return probe_decode(texelFetch(env, cube_atlas_texel(face, p, n), 0));
+  return probe_decode(texelFetch(env, t, 0));
 }
 
 #if defined(PROBE_RGBE_NAIVE_FILTER) && defined(PROBE_RGBE)
@@ -37,17 +37,9 @@ vec3 probe_radiance(vec3 d)
 #else
 vec3 probe_radiance(vec3 d)
 {
-  int n = textureSize(env, 0).x;
-  int face;
-  vec2 st = cube_face_st(d, face);
-  vec2 xy = st * float(n) - 0.5;
-  vec2 f = floor(xy);
-  vec2 w = xy - f;
-  ivec2 p = ivec2(f);
-  vec3 a = probe_fetch_face(face, p, n);
-  vec3 b = probe_fetch_face(face, p + ivec2(1, 0), n);
-  vec3 c = probe_fetch_face(face, p + ivec2(0, 1), n);
-  vec3 e = probe_fetch_face(face, p + ivec2(1, 1), n);
-  return mix(mix(a, b, w.x), mix(c, e, w.x), w.y);
+  ivec2 t00, t10, t01, t11;
+  vec2 w;
+  cube_bilinear(d, textureSize(env, 0).x, t00, t10, t01, t11, w);
+  return mix(mix(probe_fetch(t00), probe_fetch(t10), w.x), mix(probe_fetch(t01), probe_fetch(t11), w.x), w.y);
 }
 #endif
