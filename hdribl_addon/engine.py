@@ -81,13 +81,7 @@ def render_final(engine, depsgraph) -> None:
     rr = engine.begin_result(0, 0, w, h)  # result coordinates start at the border's corner
     layer = rr.layers[0]
     layer.passes["Combined"].rect.foreach_set(np.ascontiguousarray(display).ravel())
-    hdr_pass = layer.passes.get(HDR_PASS) if hasattr(layer.passes, "get") else None
-    if hdr_pass is None:
-        for p in layer.passes:
-            if p.name == HDR_PASS:
-                hdr_pass = p
-    if hdr_pass is not None:
-        hdr_pass.rect.foreach_set(np.ascontiguousarray(hdr).ravel())
+    layer.passes[HDR_PASS].rect.foreach_set(np.ascontiguousarray(hdr).ravel())  # added above
     engine.end_result(rr)
     if not frames.capturing():
         result.hdr = result.display = None

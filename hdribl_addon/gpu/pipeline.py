@@ -168,7 +168,7 @@ class Pipeline:
             s.uniform_float("bg_alpha", 0.0 if frame.transparent_background else 1.0)
 
         with fb.bind():
-            fb.clear(color=(0.0, 0.0, 0.0, 1.0), depth=1.0)
+            fb.clear(depth=1.0)  # no colour clear: the background pass writes every pixel
         sl.draw_fullscreen(bg, fb, w, h, bind_bg)
         if not frame.instances:
             return
