@@ -258,6 +258,7 @@ class SceneBridge:
         meshes: dict[str, MeshData] = {}
         instances: list[InstanceData] = []
         previous = previous or {}
+        seen: dict = {}  # materials already translated this frame (instances share them)
         for inst in depsgraph.object_instances:
             obj = inst.object
             if obj.type not in MESH_LIKE:
@@ -280,11 +281,18 @@ class SceneBridge:
             if getattr(obj, "is_holdout", False):  # Object > Visibility > Holdout
                 mats = (HOLDOUT,) * max(1, len(obj.material_slots))
             else:
-                mats = tuple(material_data(slot.material) for slot in obj.material_slots) or (NO_MATERIAL,)
+                mats = tuple(self._material(slot.material, seen) for slot in obj.material_slots) or (NO_MATERIAL,)
             instances.append(InstanceData(mesh_key=key, matrix=np.array(inst.matrix_world, dtype=np.float64),
                                           materials=mats))
         self._dirty = set()
         return meshes, instances
+
+    @staticmethod
+    def _material(mat, seen: dict) -> MaterialData:
+        key = mat.as_pointer() if mat is not None else 0
+        if key not in seen:
+            seen[key] = material_data(mat)
+        return seen[key]
 
     def frame(self, depsgraph, camera: CameraData, previous=None, time: float = 0.0, dt: float = 0.0) -> FrameData:
         scene = depsgraph.scene
