@@ -15,7 +15,9 @@ import bpy
 import numpy as np
 
 from .core.post_settings import PostSettings
-from .core.scene_data import CameraData, FrameData, InstanceData, MaterialData, MeshData, ProbeRequest
+from .core.scene_data import (
+    NO_MATERIAL, CameraData, FrameData, InstanceData, MaterialData, MeshData, ProbeRequest,
+)
 
 ADDON_DIR = os.path.dirname(os.path.abspath(__file__))
 # probes/ sits beside hdribl_addon/ both in the repository and inside the built extension
@@ -137,7 +139,6 @@ def post_settings(scene) -> PostSettings:
     return PostSettings(**values)
 
 
-NO_MATERIAL = MaterialData(brdf="DIFFUSE", color=(0.8, 0.8, 0.8))
 HOLDOUT = MaterialData(brdf="HOLDOUT")
 
 

@@ -249,3 +249,15 @@ def test_holdout_and_transparent_film(addon, bundled_hdris):
     lw = np.exp(np.mean(np.log(1e-5 + lum[res.hdr[..., 3] > 0])))
     assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-4)
     assert np.isfinite(res.display).all()
+
+
+def test_one_rule_for_no_material():
+    """An empty slot (scene.py) and a slot index past an instance's materials (the scene pass)
+    both shade as the same light-grey diffuse, which builds the irradiance like any diffuse."""
+    from hdribl_addon import scene as bridge
+    from hdribl_addon.core.scene_data import NO_MATERIAL, InstanceData
+    from hdribl_addon.gpu import pipeline
+
+    assert bridge.material_data(None) is NO_MATERIAL
+    assert pipeline.material_of(InstanceData("k", np.eye(4), ()), 0) is NO_MATERIAL
+    assert NO_MATERIAL.brdf in pipeline.NEEDS_IRRADIANCE and NO_MATERIAL.color == (0.8, 0.8, 0.8)

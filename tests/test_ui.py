@@ -1,8 +1,10 @@
-"""Panels draw only properties that exist, for every mode their draw code branches on.
-Headless Blender has no windows, so draw() runs against a layout stand-in that checks each
-property name on its owner (Blender would raise on an unknown one)."""
+"""Panels draw only properties that exist, for every mode their draw code branches on, and
+show the statistics of a real render (no hand-made dict). Headless Blender has no windows, so
+draw() runs against a layout stand-in that checks each property name on its owner (Blender
+would raise on an unknown one)."""
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 import bpy
@@ -28,22 +30,38 @@ class Layout:
     row = box = column
 
 
-@pytest.mark.parametrize("mode", ["AUTO", "MANUAL"])
-def test_panels_draw(addon, mode):
-    from hdribl_addon import frames, ui
+@pytest.fixture(scope="module")
+def rendered(addon, bundled_hdris):
+    """A real final render of a diffuse and a glass sphere (the irradiance is built) under a
+    bundled HDRI: the probe and post statistics the panels draw."""
+    from hdribl_addon import frames
 
-    frames.record(SimpleNamespace(stats={
-        "exposure": 2.0,
-        "probe": {"resolution": (1024, 512), "layout": "LATLONG", "storage": "RGBE8", "cube_size": 256,
-                  "dynamic_range_stops": 14.2, "peak": 3.1e4, "clamped_energy": 0.0, "memory_bytes": 1572864,
-                  "warnings": ["a warning"], "irradiance": {"method": "SH9", "error": 0.05}},
-        "post": {"exposure_stops": 1.0, "target_stops": 1.2, "lw": 0.2, "lmin": 1e-3, "lmax": 30.0},
-    }))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -5.0, 0.0), (math.pi / 2, 0.0, 0.0)
+    scene.camera = cam
+    for x, brdf in ((-1.1, "DIFFUSE"), (1.1, "GLASS")):
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, location=(x, 0.0, 0.0))
+        mat = bpy.data.materials.new(brdf)
+        mat.hdribl.brdf = brdf
+        bpy.context.object.data.materials.append(mat)
+    scene.render.engine = "HDRIBL"
+    scene.render.resolution_x, scene.render.resolution_y = 64, 40
+    scene.render.resolution_percentage = 100
+    scene.hdribl.probe = [p for p in bundled_hdris if "forest" in p][0]
+    scene.hdribl.cube_size = 64
+    n = frames.frame_count()
+    bpy.ops.render.render()
+    assert frames.frame_count() == n + 1
+    return scene, frames.last_frame().stats
+
+
+def _draw_all(scene, drawn):
+    from hdribl_addon import ui
+
     mat = bpy.data.materials.new("ui_test")
-    scene.hdribl.exposure_mode = mode
-    scene.hdribl.use_bloom = scene.hdribl.use_vignette = True
-    drawn = []
     for brdf in ("MIRROR", "GLASS", "DIFFUSE", "PORCELAIN"):
         mat.hdribl.brdf = brdf
         ctx = SimpleNamespace(scene=scene, material=mat, engine="HDRIBL")
@@ -54,11 +72,37 @@ def test_panels_draw(addon, mode):
             if hasattr(panel, "draw_header"):
                 panel.draw_header(fake, ctx)
             panel.draw(fake, ctx)
+
+
+@pytest.mark.parametrize("mode", ["AUTO", "MANUAL"])
+def test_panels_draw(rendered, mode):
+    from hdribl_addon import ui
+
+    scene, _stats = rendered
+    scene.hdribl.exposure_mode = mode
+    scene.hdribl.use_bloom = scene.hdribl.use_vignette = True
+    drawn = []
+    _draw_all(scene, drawn)
     assert "exposure" in drawn and "tonemap" in drawn and "brdf" in drawn and "ior" in drawn
     assert ("key_base" in drawn) == (mode == "AUTO")
     assert "bloom_threshold" in drawn and "vignette_strength" in drawn
-    assert "label:Irradiance SH9: est. error 5.0%" in drawn and "label:GPU memory: 1.5 MiB" in drawn
     assert not RENDER_poll_other_engine(ui)
+
+
+def test_probe_panel_shows_the_real_probe_info(rendered):
+    """The probe box is drawn from GPUProbe.info of the frame just rendered: resolution,
+    memory and the irradiance error estimate of the method the frame used (CONVOLUTION)."""
+    scene, stats = rendered
+    info = stats["probe"]
+    irr = info["irradiance"]
+    assert irr["method"] == "CONVOLUTION"
+    err = irr["error"]["convolution"]["mean"]
+    assert 0 < err < 0.05
+    drawn = []
+    _draw_all(scene, drawn)
+    assert f"label:Irradiance CONVOLUTION: est. error {err:.1%}" in drawn
+    assert f"label:GPU memory: {info['memory_bytes'] / 2**20:.1f} MiB" in drawn
+    assert "label:1024 x 512 LATLONG, FP32 64²" in drawn
 
 
 def RENDER_poll_other_engine(ui):

@@ -22,6 +22,11 @@ class MaterialData:
     use_exact_fresnel: bool = False  # GLASS / PORCELAIN: dielectric equations, not Schlick
 
 
+# The one rule for "no material" (an empty slot, an object without slots, a slot index past the
+# object's slots): light-grey diffuse, as Blender's own default surface looks.
+NO_MATERIAL = MaterialData(brdf="DIFFUSE", color=(0.8, 0.8, 0.8))
+
+
 @dataclass
 class MeshData:
     """Triangle soup of one evaluated mesh, one vertex per triangle corner (so flat, smooth

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..core.scene_data import FrameData, MaterialData, MeshData
+from ..core.scene_data import NO_MATERIAL, FrameData, MaterialData, MeshData
 from . import probe_gpu
 from . import shader_lib as sl
 from .post import PostChain
@@ -52,6 +52,12 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpe
         typedef=OBJECT_BLOCK,
         uniform_bufs=((0, "ObjectBlock", "obj"),),
     )
+
+
+def material_of(inst, slot: int) -> MaterialData:
+    """The material of an instance's slot; a slot index past its materials draws NO_MATERIAL
+    (core/scene_data.py), the same rule as an empty slot in scene.py."""
+    return inst.materials[slot] if slot < len(inst.materials) else NO_MATERIAL
 
 
 def _gl_matrix(m: np.ndarray) -> list[float]:
@@ -154,6 +160,15 @@ class Pipeline:
             if key not in frame.meshes:
                 del self._meshes[key]
 
+    def _draw_list(self, frame: FrameData) -> list:
+        """(instance, batch, material) of every draw of the scene pass, in order."""
+        draws = []
+        for inst in frame.instances:
+            batches = self._meshes.get(inst.mesh_key)
+            if batches is not None:
+                draws += [(inst, batch, material_of(inst, slot)) for slot, batch in batches.ranges]
+        return draws
+
     # --- passes ---------------------------------------------------------------------------
     def _scene_pass(self, frame: FrameData, probe, fb, w: int, h: int) -> None:
         import gpu
@@ -192,7 +207,7 @@ class Pipeline:
                 block = np.array(_gl_matrix(model) + _gl_matrix(normal), dtype=np.float32)
                 ubo = gpu.types.GPUUniformBuf(block)
                 for slot, batch in batches.ranges:
-                    mat = inst.materials[slot] if slot < len(inst.materials) else MaterialData()
+                    mat = material_of(inst, slot)
                     sh = sl.shader(mesh_spec(mat, probe.defines))
                     sh.bind()
                     probe.bind(sh)
@@ -211,12 +226,13 @@ class Pipeline:
         times = {}
         t = time.perf_counter()
         w, h = int(frame.camera.width), int(frame.camera.height)
+        self._sync_meshes(frame)
+        draws = self._draw_list(frame)
         probe = self.probes.get(frame.probe)
-        if any(m.brdf in NEEDS_IRRADIANCE for inst in frame.instances for m in inst.materials):
+        if any(mat.brdf in NEEDS_IRRADIANCE for _inst, _batch, mat in draws):
             probe.ensure_irradiance(frame.probe.irradiance)
         times["probe"] = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
-        self._sync_meshes(frame)
         hdr, fb = self._targets(w, h)
         self._scene_pass(frame, probe, fb, w, h)
         times["scene"] = (time.perf_counter() - t) * 1e3

@@ -9,7 +9,7 @@
   using it merges ``PROBE_SOURCES``, ``PROBE_SAMPLERS`` and ``probe_defines(storage)`` (or
   ``probe.defines``) into its ShaderSpec and calls ``probe.bind(sh)``.
 * ``irr`` (built only by :meth:`GPUProbe.ensure_irradiance`, i.e. when a visible material is
-  diffuse): SH9 (9 x 1 texels, the default) or the report's convolution cube (m x 6m atlas),
+  diffuse): the report's convolution cube (m x 6m atlas, the default) or SH9 (9 x 1 texels),
   read through ``probe_irradiance(n)`` (shaders/probe_irradiance.glsl): merge
   ``IRRADIANCE_SOURCES`` after ``PROBE_SOURCES`` and ``IRRADIANCE_SAMPLERS``. Both methods
   share one shader (the texture's height tells them apart), so no define is needed.
@@ -135,10 +135,10 @@ class GPUProbe:
     # --- irradiance -----------------------------------------------------------------------
     def ensure_irradiance(self, method: str | None = None):
         """Build (once per method) the diffuse irradiance that ``probe_irradiance(n)`` reads
-        and make it the one :meth:`bind` binds. ``method``: 'SH9' (default) or 'CONVOLUTION'
-        (the report's cosine-convolved cube, computed on the CPU in fp64, then uploaded).
-        Cheap when already built."""
-        method = method or getattr(self.request, "irradiance", "SH9") or "SH9"
+        and make it the one :meth:`bind` binds. ``method``: 'CONVOLUTION' (the report's
+        cosine-convolved cube, computed on the CPU in fp64, then uploaded) or 'SH9'; None =
+        the request's (ProbeRequest.irradiance, CONVOLUTION unless set). Cheap when already built."""
+        method = method or self.request.irradiance
         if method not in core_irr.IRRADIANCE_METHODS:
             raise ValueError(f"unknown irradiance method {method!r} (use SH9 or CONVOLUTION)")
         hit = self._irr_by_method.get(method)
