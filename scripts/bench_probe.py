@@ -108,6 +108,7 @@ def probe_case(ctx, storage: str, repeat: int | None = None) -> dict:
         ref = cubemap.sample_equirect(probe_io.load_probe(path).pixels, d)
         e32, eref = _rel(got, fp32), _rel(got, ref)
         info = probe.info
+        sh9_error = probe.irradiance_error()  # the estimate the probe panel shows (SH9 built)
     finally:
         if old is None:
             os.environ.pop("HDRIBL_CACHE_DIR", None)
@@ -118,7 +119,7 @@ def probe_case(ctx, storage: str, repeat: int | None = None) -> dict:
                 cube_bytes=rgbe.cube_bytes(CUBE, storage), memory_bytes=info["memory_bytes"],
                 err_vs_fp32_median=float(np.median(e32)), err_vs_fp32_max=float(e32.max()),
                 err_vs_fp64_median=float(np.median(eref)), err_vs_fp64_p99=float(np.percentile(eref, 99)),
-                sh9_error=info["irradiance"]["error"]["sh9_windowed"],
+                sh9_error=sh9_error,
                 cold_stages_ms={k: round(statistics.median(v), 2) for k, v in stages.items()})
 
 

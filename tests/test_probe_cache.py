@@ -29,7 +29,7 @@ def _two_caches(path):
     q = b.get(req)
     q.ensure_irradiance("SH9")
     c = b.get(ProbeRequest(path=path, storage="FP16", cube_size=64))
-    return first, (b.conversions, b.decodes), q.info, c is q
+    return first, (b.conversions, b.decodes), q.irradiance_error(), c is q
 
 
 def test_memory_and_disk_cache(gpu_run, tmp_path, monkeypatch):
@@ -37,13 +37,13 @@ def test_memory_and_disk_cache(gpu_run, tmp_path, monkeypatch):
     path = str(tmp_path / "p.exr")
     shutil.copy(SHIPPED[0], path)
     before = dict(probe_store.STATS)
-    first, second, info, same = gpu_run(_two_caches, path)
+    first, second, error, same = gpu_run(_two_caches, path)
     assert first == (1, 1, True)  # irradiance method is not part of the key: one conversion
     assert second == (2, 0)  # two cubes built on the GPU (RGBE8, FP16), the file decoded 0 times
     assert not same  # another storage is another cube
     assert probe_store.STATS["disk_hits"] - before["disk_hits"] >= 2
     assert probe_store.STATS["irradiance_hits"] - before["irradiance_hits"] >= 1
-    assert info["irradiance"]["error"]["sh9_windowed"]["mean"] > 0
+    assert error["mean"] > 0  # SH9's estimate, computed on demand
     assert os.listdir(tmp_path / "cache")
 
 

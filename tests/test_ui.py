@@ -55,7 +55,7 @@ def rendered(addon, bundled_hdris):
     n = frames.frame_count()
     bpy.ops.render.render()
     assert frames.frame_count() == n + 1
-    return scene, frames.last_frame().stats
+    return scene, frames.last_frame()
 
 
 def _draw_all(scene, drawn):
@@ -78,7 +78,7 @@ def _draw_all(scene, drawn):
 def test_panels_draw(rendered, mode):
     from hdribl_addon import ui
 
-    scene, _stats = rendered
+    scene, _last = rendered
     scene.hdribl.exposure_mode = mode
     scene.hdribl.use_bloom = scene.hdribl.use_vignette = True
     drawn = []
@@ -92,14 +92,14 @@ def test_panels_draw(rendered, mode):
 def test_probe_panel_shows_the_real_probe_info(rendered):
     """The probe box is drawn from GPUProbe.info of the frame just rendered: resolution,
     memory and the irradiance error estimate of the method the frame used (CONVOLUTION)."""
-    scene, stats = rendered
-    info = stats["probe"]
-    irr = info["irradiance"]
-    assert irr["method"] == "CONVOLUTION"
-    err = irr["error"]["convolution"]["mean"]
-    assert 0 < err < 0.05
+    scene, last = rendered
+    info = last.stats["probe"]
+    assert info["irradiance"]["method"] == "CONVOLUTION"
+    assert info["irradiance"]["error"] is None  # the frame did not compute the estimate ...
     drawn = []
     _draw_all(scene, drawn)
+    err = last.irradiance_error.value["mean"]  # ... the panel did, once
+    assert 0 < err < 0.05
     assert f"label:Irradiance CONVOLUTION: est. error {err:.1%}" in drawn
     assert f"label:GPU memory: {info['memory_bytes'] / 2**20:.1f} MiB" in drawn
     assert "label:1024 x 512 LATLONG, FP32 64²" in drawn

@@ -29,6 +29,9 @@ IRRADIANCE_METHODS = ("SH9", "CONVOLUTION")
 IRRADIANCE_CUBE_SIZE = 16
 CONVOLUTION_SOURCE = (64, 128)  # (h, w) of the reduced latlong the convolution sums over
 REFERENCE_SOURCE = (128, 256)  # (h, w) used for the fp64 reference in error reports
+# the probe info's estimate (ErrorEstimate): 256 normals against a 64 x 128 reference
+ESTIMATE_NORMALS = 256
+ESTIMATE_SOURCE = (64, 128)
 
 
 def _row_strips(h: int, w: int, c: int):
@@ -154,9 +157,7 @@ def error_report(img: np.ndarray, sh_data: dict | None = None, cube: np.ndarray 
     'mean' / 'max' of the per-normal relative error, and 'mean_of_mean' / 'max_of_mean', the
     error relative to the mean irradiance over all normals (the error as a fraction of the
     probe's typical light; per-normal errors blow up on the dark side of a sun)."""
-    n = error_normals(count)
-    ref = brute_force(reduce_latlong(img, *reference), cubemap.rotate_z(n, rotation))
-    mean_e = max(float(ref.sum(-1).mean()), 1e-30)
+    n, ref, mean_e = _reference(img, count, reference, rotation)
     sh_data = sh_data or sh9(img, rotation)
     y = sh.basis(n)
     out = {}
@@ -165,6 +166,39 @@ def error_report(img: np.ndarray, sh_data: dict | None = None, cube: np.ndarray 
     if cube is not None:
         out["convolution"] = _errors(cubemap.sample_cube(cube, n), ref, mean_e)
     return out
+
+
+def method_error(img: np.ndarray, method: str, data: dict, rotation: float = 0.0,
+                 count: int = ESTIMATE_NORMALS, reference: tuple[int, int] = ESTIMATE_SOURCE) -> dict:
+    """Error of what the shader of one method reads (SH9: the windowed ``data['coeffs']``;
+    CONVOLUTION: ``data['cube']``, both made with ``rotation``) against the fp64 brute force,
+    as :func:`error_report` measures it ('mean', 'max', 'mean_of_mean', 'max_of_mean')."""
+    n, ref, mean_e = _reference(img, count, reference, rotation)
+    e = sh.basis(n) @ data["coeffs"] if method == "SH9" else cubemap.sample_cube(data["cube"], n)
+    return _errors(e, ref, mean_e)
+
+
+class ErrorEstimate:
+    """A probe's irradiance error (:func:`method_error`), computed on the first call and kept.
+
+    The brute-force reference sums every texel of a reduced latlong per normal: no frame needs
+    it, so the probe panel (or a script) asks for it, never the render path."""
+
+    def __init__(self, img: np.ndarray, method: str, data: dict, rotation: float = 0.0):
+        self._args = (img, method, data, rotation)
+        self.value: dict | None = None
+
+    def __call__(self) -> dict:
+        if self.value is None:
+            self.value = method_error(*self._args)
+        return self.value
+
+
+def _reference(img: np.ndarray, count: int, reference: tuple[int, int], rotation: float):
+    """(normals, brute-force E at them, mean E over them) of an error report."""
+    n = error_normals(count)
+    ref = brute_force(reduce_latlong(img, *reference), cubemap.rotate_z(n, rotation))
+    return n, ref, max(float(ref.sum(-1).mean()), 1e-30)
 
 
 def _errors(e: np.ndarray, ref: np.ndarray, mean_e: float) -> dict:

@@ -1,4 +1,4 @@
-"""The CPU side of a probe, cached on disk: decoded latlong, SH9, convolution cube.
+"""The CPU side of a probe, cached on disk: decoded latlong, SH9 or convolution cube.
 
 Key: a content hash of the file (all six files for a FACES probe) + the settings that change
 the result (layout, latlong width from the cube size; irradiance method and rotation) + a
@@ -177,9 +177,9 @@ def _ms(t0: float) -> float:
 
 
 def irradiance(image: ProbeImage, method: str, rotation: float = 0.0) -> dict:
-    """Irradiance data for the shader: {'coeffs': (9, 3)} for SH9 or {'cube': (6, m, m, 3)}
-    for CONVOLUTION, plus 'error' (core/irradiance.py error_report, 256 normals: an estimate
-    for the probe's info), from the disk cache when possible."""
+    """Irradiance data for the shader of ``method`` only: {'coeffs': (9, 3)} for SH9 or
+    {'cube': (6, m, m, 3)} for CONVOLUTION, from the disk cache when possible. Its error
+    estimate is not computed here (core/irradiance.py ErrorEstimate, on demand)."""
     key = None
     if image.key:
         key = hashlib.sha256(f"irr:{VERSION}:{image.key}:{method}:{float(rotation)!r}".encode()).hexdigest()
@@ -191,16 +191,14 @@ def irradiance(image: ProbeImage, method: str, rotation: float = 0.0) -> dict:
             return out
     STATS["irradiance_builds"] += 1
     t = time.perf_counter()
-    sh_data = irr.sh9(image.pixels, rotation)
     if method == "SH9":
+        sh_data = irr.sh9(image.pixels, rotation)
         arrays = {"coeffs": sh_data["coeffs"]}
-        err = irr.error_report(image.pixels, sh_data, count=256, reference=(64, 128), rotation=rotation)
-        meta = {"error": err, "cutoff": sh_data["cutoff"], "window": [float(x) for x in sh_data["window"]]}
+        meta = {"cutoff": sh_data["cutoff"], "window": [float(x) for x in sh_data["window"]]}
     else:
         cube = irr.convolution_cube(image.pixels, rotation=rotation)
         arrays = {"cube": cube}
-        err = irr.error_report(image.pixels, sh_data, cube, count=256, reference=(64, 128), rotation=rotation)
-        meta = {"error": err, "size": int(cube.shape[1])}
+        meta = {"size": int(cube.shape[1])}
     TIMES["irradiance_ms"] = _ms(t)
     if key is not None:
         t = time.perf_counter()

@@ -73,6 +73,9 @@ class FrameResult:
     display: np.ndarray | None
     stats: dict = field(default_factory=dict)
     camera: object = None  # the CameraData the frame was rendered with
+    # core/irradiance.py ErrorEstimate of the frame's irradiance (None: no diffuse material):
+    # call it for the estimate, which no frame computes (CPU only, safe outside a GPU context)
+    irradiance_error: object = None
 
 
 class _MeshBatches:
@@ -137,6 +140,7 @@ class Pipeline:
         self._meshes: dict[str, _MeshBatches] = {}
         self._size = None
         self._hdr = self._depth = self._fb = None
+        self._ubos: list = []  # ObjectBlock uniform buffers, one per instance, reused across frames
         self.mesh_uploads = 0
 
     # --- resources ------------------------------------------------------------------------
@@ -169,8 +173,27 @@ class Pipeline:
                 draws += [(inst, batch, material_of(inst, slot)) for slot, batch in batches.ranges]
         return draws
 
+    def _object_blocks(self, frame: FrameData) -> dict:
+        """The ObjectBlock (model and normal matrix) of every instance, by id(instance): one
+        GPUUniformBuf per instance slot, created when a frame has more instances than any
+        before it and updated in place otherwise."""
+        import gpu
+
+        out = {}
+        for i, inst in enumerate(frame.instances):
+            model = np.asarray(inst.matrix, dtype=np.float64)
+            normal = np.eye(4)
+            normal[:3, :3] = np.linalg.inv(model[:3, :3]).T
+            block = np.array(_gl_matrix(model) + _gl_matrix(normal), dtype=np.float32)
+            if i < len(self._ubos):
+                self._ubos[i].update(block)
+            else:
+                self._ubos.append(gpu.types.GPUUniformBuf(block))
+            out[id(inst)] = self._ubos[i]
+        return out
+
     # --- passes ---------------------------------------------------------------------------
-    def _scene_pass(self, frame: FrameData, probe, fb, w: int, h: int) -> None:
+    def _scene_pass(self, frame: FrameData, draws: list, probe, fb, w: int, h: int) -> None:
         import gpu
 
         cam = frame.camera
@@ -185,7 +208,7 @@ class Pipeline:
         with fb.bind():
             fb.clear(depth=1.0)  # no colour clear: the background pass writes every pixel
         sl.draw_fullscreen(bg, fb, w, h, bind_bg)
-        if not frame.instances:
+        if not draws:
             return
         if cam.is_orthographic:  # parallel rays: pass the view direction, w = 0
             cam_pos = list(-cam.view[2, :3] / np.linalg.norm(cam.view[2, :3])) + [0.0]
@@ -197,26 +220,17 @@ class Pipeline:
             gpu.state.depth_test_set("LESS_EQUAL")
             gpu.state.depth_mask_set(True)
             gpu.state.face_culling_set("NONE")
-            for inst in frame.instances:
-                batches = self._meshes.get(inst.mesh_key)
-                if batches is None:
-                    continue
-                model = np.asarray(inst.matrix, dtype=np.float64)
-                normal = np.eye(4)
-                normal[:3, :3] = np.linalg.inv(model[:3, :3]).T
-                block = np.array(_gl_matrix(model) + _gl_matrix(normal), dtype=np.float32)
-                ubo = gpu.types.GPUUniformBuf(block)
-                for slot, batch in batches.ranges:
-                    mat = material_of(inst, slot)
-                    sh = sl.shader(mesh_spec(mat, probe.defines))
-                    sh.bind()
-                    probe.bind(sh)
-                    sh.uniform_block("obj", ubo)
-                    sl.set_float(sh, "viewproj", vp)
-                    sl.set_float(sh, "cam_pos", cam_pos)
-                    sl.set_float(sh, "color", list(mat.color) + [1.0])
-                    sl.set_float(sh, "params", [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0])
-                    batch.draw(sh)
+            ubos = self._object_blocks(frame)
+            for inst, batch, mat in draws:
+                sh = sl.shader(mesh_spec(mat, probe.defines))
+                sh.bind()
+                probe.bind(sh)
+                sh.uniform_block("obj", ubos[id(inst)])
+                sl.set_float(sh, "viewproj", vp)
+                sl.set_float(sh, "cam_pos", cam_pos)
+                sl.set_float(sh, "color", list(mat.color) + [1.0])
+                sl.set_float(sh, "params", [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0])
+                batch.draw(sh)
             gpu.state.depth_test_set("NONE")
             gpu.state.depth_mask_set(False)
 
@@ -229,12 +243,13 @@ class Pipeline:
         self._sync_meshes(frame)
         draws = self._draw_list(frame)
         probe = self.probes.get(frame.probe)
-        if any(mat.brdf in NEEDS_IRRADIANCE for _inst, _batch, mat in draws):
+        needs_irradiance = any(mat.brdf in NEEDS_IRRADIANCE for _inst, _batch, mat in draws)
+        if needs_irradiance:
             probe.ensure_irradiance(frame.probe.irradiance)
         times["probe"] = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
         hdr, fb = self._targets(w, h)
-        self._scene_pass(frame, probe, fb, w, h)
+        self._scene_pass(frame, draws, probe, fb, w, h)
         times["scene"] = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
         display, post_stats = self.post.run(hdr, frame.post, frame.dt)
@@ -246,4 +261,5 @@ class Pipeline:
         times["readback"] = (time.perf_counter() - t) * 1e3
         stats = {"pass_ms": times, "exposure": post_stats.exposure, "probe": probe.info,
                  "post": post_stats.as_dict()}
-        return FrameResult(hdr=hdr_np, display=disp_np, stats=stats, camera=frame.camera)
+        return FrameResult(hdr=hdr_np, display=disp_np, stats=stats, camera=frame.camera,
+                           irradiance_error=probe.irradiance_error if needs_irradiance else None)

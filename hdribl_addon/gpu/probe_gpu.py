@@ -130,6 +130,9 @@ class GPUProbe:
         self.irradiance_method = None
         self.irradiance_data = None
         self.irradiance_ms = 0.0
+        # core/irradiance.py ErrorEstimate of the irradiance in use: call it for the estimate
+        # (computed once, on demand; info shows it once it exists)
+        self.irradiance_error = None
         self._irr_by_method: dict = {}
 
     # --- irradiance -----------------------------------------------------------------------
@@ -144,15 +147,17 @@ class GPUProbe:
         hit = self._irr_by_method.get(method)
         if hit is None:
             t0 = time.perf_counter()
-            data = probe_store.irradiance(self.image, method, float(self.request.rotation))
+            rotation = float(self.request.rotation)
+            data = probe_store.irradiance(self.image, method, rotation)
             if method == "SH9":
                 tex = _upload_rgba32f(np.asarray(data["coeffs"], np.float32).reshape(1, 9, 3))
             else:
                 cube = np.asarray(data["cube"], np.float32)  # (6, m, m, 3)
                 m = cube.shape[1]
                 tex = _upload_rgba32f(cube.reshape(6 * m, m, 3))
-            hit = self._irr_by_method[method] = (tex, data, (time.perf_counter() - t0) * 1e3)
-        self.irr, self.irradiance_data, self.irradiance_ms = hit
+            estimate = core_irr.ErrorEstimate(self.image.pixels, method, data, rotation)
+            hit = self._irr_by_method[method] = (tex, data, (time.perf_counter() - t0) * 1e3, estimate)
+        self.irr, self.irradiance_data, self.irradiance_ms, self.irradiance_error = hit
         self.irradiance_method = method
         return self.irr
 
@@ -168,7 +173,7 @@ class GPUProbe:
     def memory_bytes(self) -> int:
         n = int(self.request.cube_size)
         irr = 0
-        for tex, _data, _ms in self._irr_by_method.values():
+        for tex, _data, _ms, _estimate in self._irr_by_method.values():
             irr += tex.width * tex.height * 16
         return rgbe.cube_bytes(n, self.storage) + irr
 
@@ -198,7 +203,7 @@ class GPUProbe:
             out["irradiance"] = {
                 "method": self.irradiance_method,
                 "build_ms": self.irradiance_ms,
-                "error": self.irradiance_data.get("error"),
+                "error": self.irradiance_error.value,  # None until someone asked for it
             }
         return out
 

@@ -8,9 +8,6 @@ import bpy
 from .. import frames
 
 ENGINE = "HDRIBL"
-# GPUProbe.info["irradiance"]["error"] (core/irradiance.py error_report) entry of each method:
-# the mean per-normal error of what the shader reads
-ERROR_ESTIMATE = {"SH9": "sh9_windowed", "CONVOLUTION": "convolution"}
 
 # Built-in panels of other engines that make sense with ours too.
 EXTRA_COMPAT = {
@@ -73,10 +70,9 @@ class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
                 value = info.get(key)
                 if isinstance(value, (int, float)):
                     box.label(text=label.format(value / 2**20 if key == "memory_bytes" else value))
-            irr = info["irradiance"]
-            if irr is not None and irr["error"] is not None:
-                err = irr["error"][ERROR_ESTIMATE[irr["method"]]]["mean"]
-                box.label(text=f"Irradiance {irr['method']}: est. error {err:.1%}")
+            if last.irradiance_error is not None:  # computed here, on the panel's first draw
+                err = last.irradiance_error()["mean"]
+                box.label(text=f"Irradiance {info['irradiance']['method']}: est. error {err:.1%}")
             for w in info.get("warnings", ()):
                 box.label(text=w, icon="ERROR")
 
