@@ -104,8 +104,8 @@ def probe_request(scene) -> ProbeRequest:
     """Which probe the scene asks for: ``scene.hdribl.probe``, else the World's Environment
     Texture (its projection and Mapping rotation included), else the shipped default."""
     s = scene.hdribl
-    rotation = float(getattr(s, "probe_rotation", 0.0))
-    layout = getattr(s, "probe_layout", "AUTO")
+    rotation = float(s.probe_rotation)
+    layout = s.probe_layout
     if s.probe:
         path = bpy.path.abspath(s.probe)
     else:
@@ -117,26 +117,17 @@ def probe_request(scene) -> ProbeRequest:
                 layout = env.layout
         else:
             path = default_probe_path()
-    kwargs = {}
-    if hasattr(s, "irradiance") and "irradiance" in ProbeRequest.__dataclass_fields__:
-        kwargs["irradiance"] = s.irradiance
     return ProbeRequest(path=os.path.normpath(path), storage=s.storage, cube_size=int(s.cube_size),
-                        rotation=rotation, layout=layout, **kwargs)
+                        rotation=rotation, layout=layout, irradiance=s.irradiance)
 
 
 # --- settings and materials ------------------------------------------------------------------
 
 def post_settings(scene) -> PostSettings:
-    """Copy every PostSettings field that ``scene.hdribl`` has a property for."""
+    """Every PostSettings field from the ``scene.hdribl`` property of the same name
+    (tests/test_hdr_settings.py checks that each one exists, with the same default)."""
     s = scene.hdribl
-    values = {}
-    for f in fields(PostSettings):
-        if hasattr(s, f.name):
-            v = getattr(s, f.name)
-            if hasattr(v, "__len__") and not isinstance(v, str):
-                v = tuple(v)
-            values[f.name] = v
-    return PostSettings(**values)
+    return PostSettings(**{f.name: getattr(s, f.name) for f in fields(PostSettings)})
 
 
 HOLDOUT = MaterialData(brdf="HOLDOUT")
@@ -155,8 +146,7 @@ def derived_material(mat) -> MaterialData:
     """A plausible BRDF from the material's nodes, for materials whose ``hdribl.brdf`` was
     never set: Principled BSDF metallic -> MIRROR, transmission -> GLASS, coat -> PORCELAIN,
     else DIFFUSE with its base colour; Glossy/Glass/Diffuse BSDF nodes map directly."""
-    tree = mat.node_tree if getattr(mat, "node_tree", None) is not None else None
-    nodes = list(tree.nodes) if tree is not None else []
+    nodes = list(mat.node_tree.nodes) if mat.node_tree is not None else []
     output = next((n for n in nodes if n.type == "OUTPUT_MATERIAL" and n.is_active_output), None)
     shader = None
     if output is not None and output.inputs["Surface"].is_linked:
@@ -184,17 +174,13 @@ def derived_material(mat) -> MaterialData:
 def material_data(mat) -> MaterialData:
     """The material as the engine shades it: ``material.hdribl`` once its BRDF was chosen,
     else derived from the node tree (so existing scenes render plausibly at once)."""
-    if mat is None or not hasattr(mat, "hdribl"):
+    if mat is None:
         return NO_MATERIAL
     m = mat.hdribl
     if not m.is_property_set("brdf"):
         return derived_material(mat)
-    values = {}
-    for f in fields(MaterialData):
-        if hasattr(m, f.name):
-            v = getattr(m, f.name)
-            values[f.name] = tuple(float(x) for x in v) if f.name == "color" else v
-    return MaterialData(**values)
+    return MaterialData(brdf=m.brdf, color=tuple(float(x) for x in m.color), ior=float(m.ior),
+                        use_exact_fresnel=bool(m.use_exact_fresnel))
 
 
 # --- geometry --------------------------------------------------------------------------------
@@ -228,7 +214,7 @@ def mesh_arrays(mesh, key: str, version: int) -> MeshData:
 
 def _geometry_key(obj) -> str:
     data = obj.data
-    uid = getattr(data, "session_uid", None) if data is not None else None
+    uid = data.session_uid if data is not None else None
     return f"{obj.name}|{uid}"
 
 
@@ -279,7 +265,7 @@ class SceneBridge:
                     finally:
                         obj.to_mesh_clear()
                     self.extractions += 1
-            if getattr(obj, "is_holdout", False):  # Object > Visibility > Holdout
+            if obj.is_holdout:  # Object > Visibility > Holdout
                 mats = (HOLDOUT,) * max(1, len(obj.material_slots))
             else:
                 mats = tuple(self._material(slot.material, seen) for slot in obj.material_slots) or (NO_MATERIAL,)

@@ -37,8 +37,15 @@ NEEDS_IRRADIANCE = ("DIFFUSE", "PORCELAIN")
 
 def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpec:
     """Shader variant for one BRDF: only the code a material needs is compiled (the diffuse
-    BRDFs add the probe's irradiance, see NEEDS_IRRADIANCE)."""
+    BRDFs add the probe's irradiance, see NEEDS_IRRADIANCE), and it declares exactly the push
+    constants that its code reads (shaders/brdf.glsl, mesh_frag.glsl): a holdout reads only
+    ``viewproj``, the Fresnel BRDFs add ``params`` (ior, exact Fresnel)."""
     irr = material.brdf in NEEDS_IRRADIANCE
+    push = (("MAT4", "viewproj"),)
+    if material.brdf != "HOLDOUT":
+        push += (("VEC4", "cam_pos"), ("VEC4", "color"))
+    if material.brdf in ("GLASS", "PORCELAIN"):
+        push += (("VEC4", "params"),)
     return sl.ShaderSpec(
         name="hdribl_mesh",
         sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())
@@ -47,7 +54,7 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpe
         vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor")),
         varyings=(("VEC3", "world_pos"), ("VEC3", "world_nor")),
         samplers=probe_gpu.PROBE_SAMPLERS + (probe_gpu.IRRADIANCE_SAMPLERS if irr else ()),
-        push=(("MAT4", "viewproj"), ("VEC4", "cam_pos"), ("VEC4", "color"), ("VEC4", "params")),
+        push=push,
         defines=((f"BRDF_{material.brdf}", 1),) + tuple(probe_defines),
         typedef=OBJECT_BLOCK,
         uniform_bufs=((0, "ObjectBlock", "obj"),),
@@ -222,14 +229,15 @@ class Pipeline:
             gpu.state.face_culling_set("NONE")
             ubos = self._object_blocks(frame)
             for inst, batch, mat in draws:
-                sh = sl.shader(mesh_spec(mat, probe.defines))
+                spec = mesh_spec(mat, probe.defines)
+                sh = sl.shader(spec)
                 sh.bind()
-                probe.bind(sh)
+                probe.bind(sh, irradiance=mat.brdf in NEEDS_IRRADIANCE)
                 sh.uniform_block("obj", ubos[id(inst)])
-                sl.set_float(sh, "viewproj", vp)
-                sl.set_float(sh, "cam_pos", cam_pos)
-                sl.set_float(sh, "color", list(mat.color) + [1.0])
-                sl.set_float(sh, "params", [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0])
+                values = {"viewproj": vp, "cam_pos": cam_pos, "color": list(mat.color) + [1.0],
+                          "params": [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0]}
+                for _typ, name in spec.push:  # what this variant declares, each one read by it
+                    sh.uniform_float(name, values[name])
                 batch.draw(sh)
             gpu.state.depth_test_set("NONE")
             gpu.state.depth_mask_set(False)

@@ -207,7 +207,7 @@ class PostChain:
                     sh.uniform_sampler("bloom", res["bloom_U1"])
                     sh.uniform_float("bloom_scale", scale)
                 if s.use_vignette:
-                    sl.set_float(sh, "vignette", [float(s.vignette_strength), float(s.vignette_radius),
+                    sh.uniform_float("vignette", [float(s.vignette_strength), float(s.vignette_radius),
                                                   float(s.vignette_softness), w / h])
 
             sl.draw_fullscreen(sh, fb, w, h, bind)

@@ -81,27 +81,6 @@ def _upload_rgba32f(rgb: np.ndarray):
     return tex
 
 
-_declared: dict = {}
-
-
-def _declares_sampler(sh, name: str) -> bool:
-    """Whether ``sh`` (compiled by shader_lib.shader) declares sampler ``name``.
-
-    ``GPUShader.uniform_sampler`` does not check the name: binding a sampler a shader lacks
-    binds slot -1 and can crash Blender, so look it up in the shader's spec instead. Shaders
-    are cached for the process, so their ids are stable."""
-    key = (id(sh), name)
-    hit = _declared.get(key)
-    if hit is None:
-        hit = False
-        for spec, (s, _info) in sl._shader_cache.items():
-            if s is sh:
-                hit = any(n == name for _slot, _typ, n in spec.samplers)
-                break
-        _declared[key] = hit
-    return hit
-
-
 class GPUProbe:
     """A probe's radiance cube and (on demand) its diffuse irradiance."""
 
@@ -162,11 +141,16 @@ class GPUProbe:
         return self.irr
 
     # --- shaders --------------------------------------------------------------------------
-    def bind(self, sh) -> None:
-        """Bind the probe's textures to a shader built with PROBE_SAMPLERS (and, if it was
-        built, the irradiance to one with IRRADIANCE_SAMPLERS)."""
+    def bind(self, sh, irradiance: bool = False) -> None:
+        """Bind the radiance cube to a shader built with PROBE_SAMPLERS and, with
+        ``irradiance`` (a shader that also has IRRADIANCE_SAMPLERS: its caller built the spec,
+        so it knows), the irradiance that :meth:`ensure_irradiance` built. Naming a sampler
+        a shader lacks is never done: GPUShader.uniform_sampler does not check the name and
+        binds slot -1, which can crash Blender."""
         sh.uniform_sampler("env", self.cube)
-        if self.irr is not None and _declares_sampler(sh, "irr"):
+        if irradiance:
+            if self.irr is None:
+                raise RuntimeError("probe irradiance not built: call ensure_irradiance() first")
             sh.uniform_sampler("irr", self.irr)
 
     @property
@@ -265,7 +249,7 @@ def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_
     sh = sl.shader(spec)
 
     def bind(s):
-        probe.bind(s)
+        probe.bind(s, irradiance)
         s.uniform_sampler("dirs", src)
 
     sl.draw_fullscreen(sh, fb, w, h, bind)

@@ -172,11 +172,3 @@ def float_buffer(arr):
 
     a = np.ascontiguousarray(arr, dtype=np.float32)
     return gpu.types.Buffer("FLOAT", a.size, a.ravel()), a
-
-
-def set_float(sh, name: str, value) -> None:
-    """``sh.uniform_float`` that tolerates a uniform the compiler removed (unused in a variant)."""
-    try:
-        sh.uniform_float(name, value)
-    except ValueError:  # "uniform <name> not found": optimised out of this variant
-        pass

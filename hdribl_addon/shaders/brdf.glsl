@@ -11,6 +11,7 @@
  * probe_irradiance(n) (probe_irradiance.glsl, DIFFUSE / PORCELAIN variants only) is
  * E(n) = integral of L(w) max(0, n.w) dw. */
 
+#if defined(BRDF_GLASS) || defined(BRDF_PORCELAIN)
 /* Schlick, "An Inexpensive BRDF Model for Physically-based Rendering", CGF 13(3) 1994,
  * eq. 24: F = F0 + (1 - F0)(1 - c)^5, F0 = ((n1 - n2) / (n1 + n2))^2. Inside the denser
  * medium (n1 > n2) c = cos(theta_t), the transmitted angle, and total internal reflection
@@ -51,6 +52,7 @@ float fresnel_term(float cos_i, float n1, float n2)
 {
   return (params.y > 0.5) ? fresnel_exact(cos_i, n1, n2) : fresnel_schlick(cos_i, n1, n2);
 }
+#endif /* the Fresnel BRDFs: only their variants declare params (gpu/pipeline.py mesh_spec) */
 
 vec3 shade(vec3 v, vec3 n, bool inside)
 {

@@ -13,8 +13,7 @@ void main()
 #ifdef BRDF_HOLDOUT
   /* holdout: a hole in the image (zero alpha) that still hides what is behind it */
   out_color = vec4(0.0);
-  return;
-#endif
+#else
   vec3 n = normalize(world_nor);
   /* eye -> surface; cam_pos.w = 0: orthographic camera, cam_pos.xyz = its view direction */
   vec3 v = cam_pos.w > 0.0 ? normalize(world_pos - cam_pos.xyz) : normalize(cam_pos.xyz);
@@ -27,4 +26,5 @@ void main()
     n = -n;
   }
   out_color = vec4(shade(v, n, inside), 1.0);
+#endif
 }

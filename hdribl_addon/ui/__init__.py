@@ -50,39 +50,29 @@ class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
         layout.prop(s, "probe")
         if not s.probe:
             layout.label(text="Empty: the World's Environment Texture, else the default probe", icon="INFO")
-        for name in ("probe_layout", "probe_rotation"):
-            if hasattr(s, name):
-                layout.prop(s, name)
-        col = layout.column()
-        col.prop(s, "storage")
-        col.prop(s, "cube_size")
-        if hasattr(s, "irradiance"):
-            col.prop(s, "irradiance")
+        _props(layout, s, ("probe_layout", "probe_rotation"))
+        _props(layout.column(), s, ("storage", "cube_size", "irradiance"))
         last = frames.last_frame()
-        info = last.stats.get("probe") if last is not None else None
-        if info:
+        if last is not None:
+            info = last.stats["probe"]  # gpu/probe_gpu.py GPUProbe.info
             box = layout.box()
-            w, h = info.get("resolution", (0, 0))
-            box.label(text=f"{w} x {h} {info.get('layout', '')}, {info.get('storage', '')} {info.get('cube_size', '')}²")
-            for key, label in (("dynamic_range_stops", "Dynamic range: {:.1f} stops"), ("peak", "Peak: {:.4g}"),
-                               ("clamped_energy", "Clamped energy: {:.3%}"),
-                               ("memory_bytes", "GPU memory: {:.1f} MiB")):
-                value = info.get(key)
-                if isinstance(value, (int, float)):
-                    box.label(text=label.format(value / 2**20 if key == "memory_bytes" else value))
+            w, h = info["resolution"]
+            box.label(text=f"{w} x {h} {info['layout']}, {info['storage']} {info['cube_size']}²")
+            box.label(text=f"Dynamic range: {info['dynamic_range_stops']:.1f} stops")
+            box.label(text=f"Peak: {info['peak']:.4g}")
+            box.label(text=f"Clamped energy: {info['clamped_energy']:.3%}")
+            box.label(text=f"GPU memory: {info['memory_bytes'] / 2**20:.1f} MiB")
             if last.irradiance_error is not None:  # computed here, on the panel's first draw
                 err = last.irradiance_error()["mean"]
                 box.label(text=f"Irradiance {info['irradiance']['method']}: est. error {err:.1%}")
-            for w in info.get("warnings", ()):
+            for w in info["warnings"]:
                 box.label(text=w, icon="ERROR")
 
 
 def _props(layout, owner, names) -> None:
-    """Draw the properties of ``names`` that ``owner`` has (settings added by later versions
-    appear without touching the panels)."""
+    """Draw the properties ``names`` of ``owner`` (an unknown name raises, as layout.prop does)."""
     for name in names:
-        if hasattr(owner, name):
-            layout.prop(owner, name)
+        layout.prop(owner, name)
 
 
 class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
@@ -100,24 +90,23 @@ class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
         else:
             layout.prop(s, "exposure", text="Compensation")
             col = layout.column()
-            _props(col, s, ("key_base", "exposure_min", "exposure_max"))
-            _props(col, s, ("use_percentiles",))
-            if getattr(s, "use_percentiles", False):
+            _props(col, s, ("key_base", "exposure_min", "exposure_max", "use_percentiles"))
+            if s.use_percentiles:
                 _props(col, s, ("percentile_low", "percentile_high"))
-            _props(col, s, ("use_adaptation",))
-            if getattr(s, "use_adaptation", False):
+            col.prop(s, "use_adaptation")
+            if s.use_adaptation:
                 sub = layout.column()
                 _props(sub, s, ("adapt_speed_up", "adapt_speed_down", "adapt_delay"))
         layout.prop(s, "tonemap")
         last = frames.last_frame()
-        post = last.stats.get("post") if last is not None else None
-        if post:
+        if last is not None:
+            post = last.stats["post"]  # gpu/post.py PostStats.as_dict()
             box = layout.box()
-            box.label(text=f"Last frame: exposure {post.get('exposure_stops', 0.0):+.2f} stops"
-                      + (f", target {post['target_stops']:+.2f}" if post.get("target_stops") is not None else ""),
+            box.label(text=f"Last frame: exposure {post['exposure_stops']:+.2f} stops"
+                      + (f", target {post['target_stops']:+.2f}" if post["target_stops"] is not None else ""),
                       icon="INFO")
-            if post.get("lw") is not None:
-                box.label(text=f"Log-average {post['lw']:.4g}, min {post.get('lmin', 0):.3g}, max {post.get('lmax', 0):.4g}")
+            if post["lw"] is not None:  # AUTO frames only
+                box.label(text=f"Log-average {post['lw']:.4g}, min {post['lmin']:.3g}, max {post['lmax']:.4g}")
 
 
 class _EffectPanel(HDRIBLPanel):
@@ -180,9 +169,7 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
         layout.prop(m, "brdf")
         layout.prop(m, "color")
         if m.brdf in {"GLASS", "PORCELAIN"}:
-            layout.prop(m, "ior")
-        if hasattr(m, "use_exact_fresnel") and m.brdf in {"GLASS", "PORCELAIN"}:
-            layout.prop(m, "use_exact_fresnel")
+            _props(layout, m, ("ior", "use_exact_fresnel"))
 
 
 classes = (RENDER_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
