@@ -41,6 +41,7 @@ class FinalRender:
     def __init__(self):
         self.pipeline = final_pipeline()
         self.bridge = bridge.SceneBridge()
+        self.log = frames.FrameLog("final")
         self.last_time = None
 
     def frame(self, depsgraph):
@@ -56,12 +57,11 @@ class FinalRender:
         return self.pipeline.render(data, read_hdr=True, read_display=True)
 
 
-def render_final(engine, depsgraph) -> None:
-    """RenderEngine.render: one frame into the Combined and HDR passes."""
-    if getattr(engine, "_hdribl_final", None) is None:
-        engine._hdribl_final = FinalRender()
+def render_final(engine, final: FinalRender, depsgraph) -> None:
+    """RenderEngine.render: one frame of ``final`` (the engine instance's state) into the
+    Combined and HDR passes; its statistics go to ``final.log``."""
     try:
-        result = engine._hdribl_final.frame(depsgraph)
+        result = final.frame(depsgraph)
     except (bridge.BridgeError, ProbeError) as exc:
         engine.report({"ERROR"}, f"HDR IBL: {exc}")
         return
@@ -83,9 +83,8 @@ def render_final(engine, depsgraph) -> None:
     layer.passes["Combined"].rect.foreach_set(np.ascontiguousarray(display).ravel())
     layer.passes[HDR_PASS].rect.foreach_set(np.ascontiguousarray(hdr).ravel())  # added above
     engine.end_result(rr)
-    if not frames.capturing():
-        result.hdr = result.display = None
-    frames.record(result)
+    final.log.record(result)
+    frames.publish(depsgraph.scene, final.log)
 
 
 class ViewportSession:
@@ -101,6 +100,7 @@ class ViewportSession:
         self.pipeline = Pipeline()
         self.bridge = bridge.SceneBridge()
         self.meshes = None
+        self.log = frames.FrameLog("viewport")
         self.last_time = None
         self.error = None
 
@@ -115,7 +115,8 @@ class ViewportSession:
         data = self.bridge.frame(depsgraph, cam, previous=self.meshes, time=now, dt=dt)
         self.meshes = data.meshes
         result = self.pipeline.render(data, read_hdr=False, read_display=False)
-        frames.record(result)
+        self.log.record(result)
+        frames.publish(depsgraph.scene, self.log)
         return self.pipeline.display_texture, result.stats
 
 
@@ -135,35 +136,42 @@ class HDRIBLRenderEngine(bpy.types.RenderEngine):
     bl_use_preview = False
     bl_use_postprocess = True
 
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.final = None  # FinalRender, made by the first render() (an animation reuses it)
+        self.view = None  # ViewportSession, made by the first view_update / view_draw
+
     def render(self, depsgraph):
-        render_final(self, depsgraph)
+        if self.final is None:
+            self.final = FinalRender()
+        render_final(self, self.final, depsgraph)
 
     def update_render_passes(self, scene=None, renderlayer=None):
         self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")
         self.register_pass(scene, renderlayer, HDR_PASS, 4, "RGBA", "COLOR")
 
     def view_update(self, context, depsgraph):
-        if getattr(self, "_hdribl_view", None) is None:
-            self._hdribl_view = ViewportSession()
-        self._hdribl_view.update(depsgraph)
+        if self.view is None:
+            self.view = ViewportSession()
+        self.view.update(depsgraph)
 
     def view_draw(self, context, depsgraph):
         import gpu
         from gpu_extras.presets import draw_texture_2d
 
-        if getattr(self, "_hdribl_view", None) is None:
-            self._hdribl_view = ViewportSession()
+        if self.view is None:
+            self.view = ViewportSession()
         region = context.region
         scale = viewport_pixel_size(depsgraph.scene, context.preferences.system.pixel_size)
         w, h = max(1, region.width // scale), max(1, region.height // scale)
         try:
-            tex, stats = self._hdribl_view.draw(depsgraph, context.region_data, w, h)
+            tex, stats = self.view.draw(depsgraph, context.region_data, w, h)
         except (bridge.BridgeError, ProbeError) as exc:
-            if self._hdribl_view.error != str(exc):
-                self._hdribl_view.error = str(exc)
+            if self.view.error != str(exc):
+                self.view.error = str(exc)
                 print(f"HDR IBL: {exc}")
             return
-        self._hdribl_view.error = None
+        self.view.error = None
         gpu.state.blend_set("ALPHA_PREMULT")
         self.bind_display_space_shader(depsgraph.scene)
         draw_texture_2d(tex, (0, 0), region.width, region.height)

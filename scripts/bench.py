@@ -395,7 +395,7 @@ def eevee_baseline(ctx):
     scene.eevee.taa_render_samples = 1
     eevee_ms = timed(eevee_id)
     hdribl_ms = timed("HDRIBL")
-    last = frames.last_frame()
+    last = frames.of_scene(scene).last
     return dict(ms=hdribl_ms, ref_ms=None, eevee_ms=eevee_ms, eevee_engine=eevee_id,
                 eevee_over_hdribl=eevee_ms / hdribl_ms, size=[ctx.width, ctx.height],
                 hdribl_pass_ms={k: round(v, 1) for k, v in last.stats.get("pass_ms", {}).items()}

@@ -172,15 +172,16 @@ def run(args) -> int:
     scene.render.image_settings.file_format = fmt
     scene.render.use_file_extension = False
     frames.capture_images(bool(args.hdr_output))
-    before = frames.frame_count()
+    before = frames.of_scene(scene)
     try:
         bpy.ops.render.render(write_still=True)
     except RuntimeError as exc:  # the engine's report({'ERROR'}): a bad probe, no camera, ...
         message = str(exc).strip().splitlines()[-1] if str(exc).strip() else "render failed"
         raise CLIError(message.removeprefix("Error: ").removeprefix("HDR IBL: ")) from None
-    if frames.frame_count() == before:
+    log = frames.of_scene(scene)
+    if log is before:
         raise CLIError("the engine produced no frame (see the messages above)")
-    last = frames.last_frame()
+    last = log.last
     if args.hdr_output:
         write_exr(os.path.abspath(args.hdr_output), last.hdr)
     if args.stats:

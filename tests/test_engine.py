@@ -57,10 +57,11 @@ def _render(scene):
     from hdribl_addon import frames
 
     frames.capture_images(True)
-    n = frames.frame_count()
+    before = frames.of_scene(scene)
     bpy.ops.render.render()
-    assert frames.frame_count() == n + 1
-    return frames.last_frame()
+    log = frames.of_scene(scene)
+    assert log is not before and log.count == 1
+    return log.last
 
 
 def _rel(a, b):
@@ -95,16 +96,16 @@ def test_missing_probe_reports_error_and_writes_nothing(addon, bundled_hdris, tm
 
     scene = _scene(bundled_hdris[0])
     scene.hdribl.probe = str(tmp_path / "nope.exr")
-    n = frames.frame_count()
+    before = frames.of_scene(scene)
     with pytest.raises(RuntimeError, match="probe file not found"):
         bpy.ops.render.render()  # the engine's report({'ERROR'}) reaches the caller
-    assert frames.frame_count() == n
+    assert frames.of_scene(scene) is before  # no frame published
     bad = tmp_path / "bad.hdr"
     bad.write_bytes(b"#?RADIANCE\nthis is not an image")
     scene.hdribl.probe = str(bad)
     with pytest.raises(RuntimeError, match="HDR IBL"):
         bpy.ops.render.render()
-    assert frames.frame_count() == n
+    assert frames.of_scene(scene) is before
 
 
 @pytest.mark.parametrize("size", [(1, 1), (7, 3), (3, 2)])
@@ -167,9 +168,9 @@ def test_animation_adapts_in_scene_time(addon, bundled_hdris, tmp_path):
     scene.render.fps, scene.render.fps_base = 24, 1.0
     scene.render.filepath = str(tmp_path / "f_")
     scene.render.image_settings.file_format = "PNG"
-    n = len(frames.history())
     bpy.ops.render.render(animation=True)
-    post = [h["post"] for h in frames.history()[n:]]
+    log = frames.of_scene(scene)  # one engine instance renders the whole animation
+    post = [h["post"] for h in log.history()]
     assert len(post) == 8
     cur = [p["exposure_stops"] for p in post]
     tgt = [p["target_stops"] for p in post]

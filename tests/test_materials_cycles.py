@@ -60,13 +60,14 @@ def _hdribl_render_plain(scene):
     s.use_bloom = s.use_vignette = False
     s.storage, s.cube_size = "FP32", 1024
     frames.capture_images(True)
-    n = frames.frame_count()
+    before = frames.of_scene(scene)
     try:
         bpy.ops.render.render(scene=scene.name)
     finally:
         r.engine = saved
-    assert frames.frame_count() == n + 1, "HDRIBL render produced no frame"
-    return np.asarray(frames.last_frame().hdr, np.float64)
+    log = frames.of_scene(scene)
+    assert log is not before and log.count == 1, "HDRIBL render produced no frame"
+    return np.asarray(log.last.hdr, np.float64)
 
 
 def render_cases(cases):

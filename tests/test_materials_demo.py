@@ -53,10 +53,11 @@ def test_spheres_demo_shows_four_distinct_materials(addon, bundled_hdris):
         assert bridge.material_data(obj.active_material).brdf == brdf
 
     frames.capture_images(True)
-    n = frames.frame_count()
+    before = frames.of_scene(scene)
     bpy.ops.render.render()
-    assert frames.frame_count() == n + 1
-    res = frames.last_frame()
+    log = frames.of_scene(scene)
+    assert log is not before and log.count == 1
+    res = log.last
     hdr, disp = res.hdr[..., :3], res.display[..., :3]
     h, w = hdr.shape[:2]
     assert (w, h) == (1280 * SCALE // 100, 720 * SCALE // 100)

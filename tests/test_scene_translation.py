@@ -44,10 +44,12 @@ def _render():
     from hdribl_addon import frames
 
     frames.capture_images(True)
-    n = frames.frame_count()
+    scene = bpy.context.scene
+    before = frames.of_scene(scene)
     bpy.ops.render.render()
-    assert frames.frame_count() == n + 1, "no frame rendered"
-    return frames.last_frame()
+    log = frames.of_scene(scene)
+    assert log is not before and log.count == 1, "no frame rendered"
+    return log.last
 
 
 def _save_png(display, path):

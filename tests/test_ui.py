@@ -52,10 +52,8 @@ def rendered(addon, bundled_hdris):
     scene.render.resolution_percentage = 100
     scene.hdribl.probe = [p for p in bundled_hdris if "forest" in p][0]
     scene.hdribl.cube_size = 64
-    n = frames.frame_count()
     bpy.ops.render.render()
-    assert frames.frame_count() == n + 1
-    return scene, frames.last_frame()
+    return scene, frames.of_scene(scene).last
 
 
 def _draw_all(scene, drawn):

@@ -54,7 +54,7 @@ def test_viewport_matches_final_render(addon, gpu_run, bundled_hdris):
     scene = _scene(bundled_hdris[0])
     frames.capture_images(True)
     bpy.ops.render.render()
-    final = frames.last_frame().display
+    final = frames.of_scene(scene).last.display
     cam = bridge.render_camera(bpy.context.evaluated_depsgraph_get(), 96, 64)
     region = SimpleNamespace(view_matrix=Matrix(cam.view.tolist()), window_matrix=Matrix(cam.projection.tolist()))
     view, n0, n1, n2 = gpu_run(_viewport, region, 96, 64)

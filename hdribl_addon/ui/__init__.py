@@ -52,7 +52,7 @@ class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
             layout.label(text="Empty: the World's Environment Texture, else the default probe", icon="INFO")
         _props(layout, s, ("probe_layout", "probe_rotation"))
         _props(layout.column(), s, ("storage", "cube_size", "irradiance"))
-        last = frames.last_frame()
+        last = _last_frame(context.scene)
         if last is not None:
             info = last.stats["probe"]  # gpu/probe_gpu.py GPUProbe.info
             box = layout.box()
@@ -67,6 +67,12 @@ class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
                 box.label(text=f"Irradiance {info['irradiance']['method']}: est. error {err:.1%}")
             for w in info["warnings"]:
                 box.label(text=w, icon="ERROR")
+
+
+def _last_frame(scene):
+    """The last frame rendered of ``scene`` (by its final render or its viewport), or None."""
+    log = frames.of_scene(scene)
+    return None if log is None else log.last
 
 
 def _props(layout, owner, names) -> None:
@@ -98,7 +104,7 @@ class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
                 sub = layout.column()
                 _props(sub, s, ("adapt_speed_up", "adapt_speed_down", "adapt_delay"))
         layout.prop(s, "tonemap")
-        last = frames.last_frame()
+        last = _last_frame(context.scene)
         if last is not None:
             post = last.stats["post"]  # gpu/post.py PostStats.as_dict()
             box = layout.box()
