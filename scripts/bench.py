@@ -154,7 +154,7 @@ def _chain(ctx, settings, sync=False, compute_levels=None):
 
     def run():
         disp, st = chain.run(tex, settings, 0.0)
-        _finish(chain._fb)
+        chain.finish()
         return disp, st
 
     ms, (disp, st) = ctx.time(run)

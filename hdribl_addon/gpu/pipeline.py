@@ -4,13 +4,15 @@ Never imports bpy. One :class:`Pipeline` per engine instance (final render or vi
 its GPU resources between frames: probe cubes (:class:`ProbeCache`), mesh batches (rebuilt only
 when a mesh's version changes), render targets (rebuilt only when the size changes).
 
-Frame graph of one frame:
-    scene pass   background from the cube, then meshes with depth      -> HDR (RGBA32F)
-    post chain   exposure / bloom / vignette / tone mapping (gpu/post)  -> display (RGBA32F)
+The passes of one frame (:meth:`Pipeline.render`, read it top to bottom):
+    meshes     upload changed meshes; the draw list (instance, batch, material)
+    probe      radiance cube; irradiance only when a drawn BRDF reads it (NEEDS_IRRADIANCE)
+    scene      background from the cube, then meshes with depth             -> HDR (RGBA32F)
+    post       exposure / bloom / vignette / tone mapping (gpu/post.py)     -> display (RGBA32F)
+    readback   the HDR and display images, each only when asked for
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -18,6 +20,7 @@ import numpy as np
 from ..core.scene_data import NO_MATERIAL, FrameData, MaterialData, MeshData
 from . import probe_gpu
 from . import shader_lib as sl
+from .passes import PassClock
 from .post import PostChain
 
 BACKGROUND = sl.ShaderSpec(
@@ -244,30 +247,28 @@ class Pipeline:
 
     # --- frame ----------------------------------------------------------------------------
     def render(self, frame: FrameData, read_hdr: bool = True, read_display: bool = True) -> FrameResult:
-        """Render one frame; reads back only the images asked for."""
-        times = {}
-        t = time.perf_counter()
+        """Render one frame: the passes below, in this order, each timed by one PassClock
+        (stats['pass_ms']; the post chain's own passes are in stats['post'])."""
+        clock = PassClock()
         w, h = int(frame.camera.width), int(frame.camera.height)
-        self._sync_meshes(frame)
-        draws = self._draw_list(frame)
-        probe = self.probes.get(frame.probe)
+        with clock("meshes"):  # upload the meshes that changed; what the scene pass draws
+            self._sync_meshes(frame)
+            draws = self._draw_list(frame)
         needs_irradiance = any(mat.brdf in NEEDS_IRRADIANCE for _inst, _batch, mat in draws)
-        if needs_irradiance:
-            probe.ensure_irradiance(frame.probe.irradiance)
-        times["probe"] = (time.perf_counter() - t) * 1e3
-        t = time.perf_counter()
-        hdr, fb = self._targets(w, h)
-        self._scene_pass(frame, draws, probe, fb, w, h)
-        times["scene"] = (time.perf_counter() - t) * 1e3
-        t = time.perf_counter()
-        display, post_stats = self.post.run(hdr, frame.post, frame.dt)
-        self.display_texture = display
-        times["post"] = (time.perf_counter() - t) * 1e3
-        t = time.perf_counter()
-        hdr_np = sl.read_texture(hdr) if read_hdr else None
-        disp_np = sl.read_texture(display) if read_display else None
-        times["readback"] = (time.perf_counter() - t) * 1e3
-        stats = {"pass_ms": times, "exposure": post_stats.exposure, "probe": probe.info,
+        with clock("probe"):  # the radiance cube; the irradiance only if a visible BRDF reads it
+            probe = self.probes.get(frame.probe)
+            if needs_irradiance:
+                probe.ensure_irradiance(frame.probe.irradiance)
+        with clock("scene"):  # background, then meshes with depth -> HDR (RGBA32F)
+            hdr, fb = self._targets(w, h)
+            self._scene_pass(frame, draws, probe, fb, w, h)
+        with clock("post"):  # exposure, bloom, vignette, tone mapping -> display (gpu/post.py)
+            display, post_stats = self.post.run(hdr, frame.post, frame.dt)
+            self.display_texture = display
+        with clock("readback"):  # only the images asked for
+            hdr_np = sl.read_texture(hdr) if read_hdr else None
+            disp_np = sl.read_texture(display) if read_display else None
+        stats = {"pass_ms": clock.ms, "exposure": post_stats.exposure, "probe": probe.info,
                  "post": post_stats.as_dict()}
         return FrameResult(hdr=hdr_np, display=disp_np, stats=stats, camera=frame.camera,
                            irradiance_error=probe.irradiance_error if needs_irradiance else None)

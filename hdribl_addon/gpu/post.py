@@ -1,12 +1,15 @@
 """The HDR post chain: HDR texture in, display-referred texture out, plus frame statistics.
 
-Frame graph (gpu/post_graph.py), passes culled by what the display needs:
-    luminance   GPU reduction -> Lmin, Lmax, Lw (4 floats read back)  [AUTO, or bloom in AUTO]
-    histogram   GPU log2-luminance histogram (512 floats read back)   [AUTO and use_percentiles]
-    exposure    CPU: key (eq. 3), target (eq. 4), adaptation (eq. 5-6) [always, trivial]
-    bloom_*     prefilter (bright-pass + Karis) -> blur/down per level  [use_bloom]
-    bloom_energy  reads the smallest level (a few hundred texels)         [use_bloom]
-    final       sanitize + bloom + exposure + vignette + tone curve      [always]
+:meth:`PostChain.run` is one sequence of named passes, each run only when its condition holds:
+    luminance       GPU reduction -> Lmin, Lmax, Lw (4 floats read back)     [AUTO]
+    histogram       GPU log2-luminance histogram (512 floats read back)      [AUTO and use_percentiles]
+    exposure        CPU: key (eq. 3), target (eq. 4), adaptation (eq. 5-6)   [always, trivial]
+    bloom_prefilter bright-pass + Karis average -> L_1                       [use_bloom]
+    bloom_blur{k}   B_k = separable binomial blur of L_k, k = 1..n           [use_bloom]
+    bloom_down{k}   L_k = 2x2 box of B_(k-1), k = 2..n                       [use_bloom]
+    bloom_up{k}     U_k = w_k B_k + bilinear U_(k+1) (U_n = w_n B_n), k = n-1..1  [use_bloom, n > 1]
+    bloom_energy    reads the smallest level B_n (a few hundred texels)      [use_bloom]
+    final           sanitize + bloom U_1 + exposure + vignette + tone curve  [always]
 MANUAL mode runs no reduction: the bloom threshold then uses the Lw that AUTO would map to
 the same exposure with alpha = key_base (Lw_ref = key_base / exposure).
 
@@ -25,8 +28,8 @@ from ..core.post_settings import PostSettings
 from ..core import luminance as core_luminance
 from . import post_reduce
 from . import shader_lib as sl
+from .passes import PassClock
 from .post_bloom import BloomChain
-from .post_graph import FrameGraph, Pass
 from .post_histogram import Histogram
 
 MAX_BLOOM_LEVELS = 6
@@ -100,136 +103,98 @@ class PostChain:
         """Forget the adaptation history (next frame starts at its target)."""
         self.adaptation = core_exposure.Adaptation()
 
-    # --- the graph ------------------------------------------------------------------------
-    def _graph(self, s: PostSettings, dt: float, stats: PostStats) -> FrameGraph:
-        auto = s.exposure_mode == "AUTO"
-        nlev = min(max(int(s.bloom_levels), 1), MAX_BLOOM_LEVELS) if s.use_bloom else 0
-        taps = max(3, int(s.bloom_taps) | 1)
-        passes = []
-
-        def luminance(res):
-            hdr = res["hdr"]
-            res["lum"] = self.reduction.run(hdr)
-
-        passes.append(Pass("luminance", ("hdr",), ("lum",), luminance))
-        robust = auto and bool(s.use_percentiles)
-
-        def histogram(res):
-            res["hist"] = self.histogram.run(res["hdr"])
-
-        passes.append(Pass("histogram", ("hdr",), ("hist",), histogram))
-
-        def exposure(res):
-            if auto:
-                st: LumStats = res["lum"]
-                stats.frame_lmin, stats.frame_lmax = st.lmin, st.lmax
-                if robust:
-                    st = core_luminance.robust_stats(st, res["hist"], s.percentile_low, s.percentile_high)
-                alpha, target = core_exposure.target_exposure(st, s.key_base, s.exposure_min, s.exposure_max)
-                if s.use_adaptation:
-                    stops = self.adaptation.step(target, dt, s.adapt_speed_up, s.adapt_speed_down, s.adapt_delay)
-                    stats.adapting = self.adaptation.adapting(s.adapt_delay)
-                else:
-                    stops = self.adaptation.reset(target)
-                stops += float(s.exposure)
-                stats.alpha, stats.target_stops = alpha, target
-                stats.lmin, stats.lmax, stats.lw = st.lmin, st.lmax, st.log_avg
-                stats.valid_fraction = st.valid / max(st.valid + st.invalid, 1)
-                res["lw_ref"] = st.log_avg
-            else:
-                self.adaptation = core_exposure.Adaptation()
-                stops = float(s.exposure)
-            stats.exposure_stops = stops
-            stats.exposure = res["exposure"] = 2.0 ** stops
-            if not auto:
-                res["lw_ref"] = s.key_base / res["exposure"]
-
-        exposure_reads = (("lum", "hist") if robust else ("lum",)) if auto else ()
-        passes.append(Pass("exposure", exposure_reads, ("exposure", "lw_ref"), exposure))
-
-        if nlev:
-            def prefilter(res):
-                w, h = res["hdr"].width, res["hdr"].height
-                self.bloom.targets(w, h, nlev)
-                t = max(float(s.bloom_threshold), 0.0) * res["lw_ref"]
-                self.bloom.prefilter(res["hdr"], t, max(float(s.bloom_softness), 0.0) * t, res["exposure"])
-                res["bloom_L1"] = self.bloom.levels[0]["tex"]
-
-            passes.append(Pass("bloom_prefilter", ("hdr", "exposure", "lw_ref"), ("bloom_L1",), prefilter,
-                               lambda: self.bloom.levels[0]["fb"]))
-            for k in range(nlev):
-                def blur(res, k=k):
-                    self.bloom.blur_level(k, taps)
-                    res[f"bloom_B{k + 1}"] = self.bloom.levels[k]["tex"]
-
-                passes.append(Pass(f"bloom_blur{k + 1}", (f"bloom_L{k + 1}",), (f"bloom_B{k + 1}",), blur,
-                                   lambda k=k: self.bloom.levels[k]["fb"]))
-                if k + 1 < nlev:
-                    def down(res, k=k):
-                        self.bloom.down(k)
-                        res[f"bloom_L{k + 2}"] = self.bloom.levels[k + 1]["tex"]
-
-                    passes.append(Pass(f"bloom_down{k + 2}", (f"bloom_B{k + 1}",), (f"bloom_L{k + 2}",), down,
-                                       lambda k=k: self.bloom.levels[k + 1]["fb"]))
-
-            wts = core_bloom.level_weights(nlev, s.bloom_falloff)
-            for k in range(nlev - 2, -1, -1):
-                def up(res, k=k):
-                    self.bloom.up(k, wts[k], wts[-1] if k + 2 == nlev else 1.0)
-                    res[f"bloom_U{k + 1}"] = self.bloom.levels[k]["tmp"]
-
-                coarse = f"bloom_B{k + 2}" if k + 2 == nlev else f"bloom_U{k + 2}"
-                passes.append(Pass(f"bloom_up{k + 1}", (f"bloom_B{k + 1}", coarse), (f"bloom_U{k + 1}",), up,
-                                   lambda k=k: self.bloom.levels[k]["tmp_fb"]))
-            if nlev == 1:
-                def single(res):
-                    res["bloom_U1"] = self.bloom.levels[0]["tex"]
-
-                passes.append(Pass("bloom_up1", ("bloom_B1",), ("bloom_U1",), single))
-
-            def energy(res):
-                stats.bloom_energy = self.bloom.energy(None) * float(s.bloom_intensity)
-                res["bloom_energy"] = stats.bloom_energy
-
-            passes.append(Pass("bloom_energy", (f"bloom_B{nlev}",), ("bloom_energy",), energy))
-
-        def final(res):
-            hdr = res["hdr"]
-            w, h = hdr.width, hdr.height
-            out, fb = self._targets(w, h)
-            sh = sl.shader(final_spec(s.tonemap, nlev, bool(s.use_vignette)))
-            scale = float(s.bloom_intensity)  # level weights are folded into U_1
-
-            def bind(sh):
-                sh.uniform_sampler("hdr", hdr)
-                sh.uniform_float("exposure", float(res["exposure"]))
-                if nlev:
-                    sh.uniform_sampler("bloom", res["bloom_U1"])
-                    sh.uniform_float("bloom_scale", scale)
-                if s.use_vignette:
-                    sh.uniform_float("vignette", [float(s.vignette_strength), float(s.vignette_radius),
-                                                  float(s.vignette_softness), w / h])
-
-            sl.draw_fullscreen(sh, fb, w, h, bind)
-            res["display"] = out
-
-        reads = ("hdr", "exposure") + (("bloom_U1",) if nlev else ())
-        passes.append(Pass("final", reads, ("display",), final, lambda: self._fb))
-        return FrameGraph(passes)
-
-    def outputs(self, s: PostSettings) -> tuple[str, ...]:
-        return ("display", "bloom_energy") if s.use_bloom else ("display",)
-
+    # --- the passes ---------------------------------------------------------------------
     def run(self, hdr_tex, settings: PostSettings, dt: float = 0.0):
         """Expose, bloom, vignette and tone-map ``hdr_tex`` (RGBA32F, scene-linear).
 
         ``dt``: seconds since this view's previous frame (0 = first frame / still render:
         the exposure jumps to its target). Returns (display texture RGBA32F, PostStats).
         """
+        s = settings
+        dt = float(dt) if math.isfinite(dt) else 0.0
         stats = PostStats(reduction=self.reduction.variant)
-        graph = self._graph(settings, float(dt) if math.isfinite(dt) else 0.0, stats)
-        res = {"hdr": hdr_tex}
-        outputs = self.outputs(settings)
-        stats.passes = [p.name for p in graph.needed(outputs)]
-        stats.pass_ms = graph.execute(res, outputs, sync=self.sync_timing)
-        return res["display"], stats
+        clock = PassClock(self.sync_timing)
+        auto = s.exposure_mode == "AUTO"
+        lum = hist = None
+        if auto:  # the key of eq. (3) needs the frame's statistics
+            with clock("luminance"):
+                lum = self.reduction.run(hdr_tex)
+        if auto and s.use_percentiles:  # the robust key range: Lmin / Lmax as percentiles
+            with clock("histogram"):
+                hist = self.histogram.run(hdr_tex)
+        with clock("exposure"):
+            exposure, lw_ref = self._exposure(s, lum, hist, dt, stats)
+        bloom = None
+        if s.use_bloom:
+            bloom = self._bloom(clock, hdr_tex, s, exposure, lw_ref, stats)
+        w, h = hdr_tex.width, hdr_tex.height
+        out, fb = self._targets(w, h)
+        with clock("final", lambda: fb):
+            self._final(hdr_tex, s, exposure, bloom, fb, w, h)
+        stats.passes = list(clock.ms)
+        stats.pass_ms = clock.ms
+        return out, stats
+
+    def finish(self) -> None:
+        """Wait until the GPU has written the last display texture (a 1-texel read-back)."""
+        self._fb.read_color(0, 0, 1, 1, 4, 0, "FLOAT")
+
+    def _exposure(self, s: PostSettings, lum: LumStats | None, hist, dt: float, stats: PostStats):
+        """(linear exposure, Lw_ref for the bloom threshold); fills the exposure statistics."""
+        if lum is None:  # MANUAL: a fixed exposure; AUTO starts at its target next time
+            self.adaptation = core_exposure.Adaptation()
+            stats.exposure_stops = float(s.exposure)
+            stats.exposure = 2.0 ** stats.exposure_stops
+            return stats.exposure, s.key_base / stats.exposure
+        stats.frame_lmin, stats.frame_lmax = lum.lmin, lum.lmax
+        st = lum if hist is None else core_luminance.robust_stats(lum, hist, s.percentile_low, s.percentile_high)
+        alpha, target = core_exposure.target_exposure(st, s.key_base, s.exposure_min, s.exposure_max)
+        if s.use_adaptation:
+            stops = self.adaptation.step(target, dt, s.adapt_speed_up, s.adapt_speed_down, s.adapt_delay)
+            stats.adapting = self.adaptation.adapting(s.adapt_delay)
+        else:
+            stops = self.adaptation.reset(target)
+        stats.exposure_stops = stops + float(s.exposure)
+        stats.exposure = 2.0 ** stats.exposure_stops
+        stats.alpha, stats.target_stops = alpha, target
+        stats.lmin, stats.lmax, stats.lw = st.lmin, st.lmax, st.log_avg
+        stats.valid_fraction = st.valid / max(st.valid + st.invalid, 1)
+        return stats.exposure, st.log_avg
+
+    def _bloom(self, clock: PassClock, hdr_tex, s: PostSettings, exposure: float, lw_ref: float,
+               stats: PostStats):
+        """The bloom passes (section 2.4; gpu/post_bloom.py); returns the texture of U_1."""
+        n = min(max(int(s.bloom_levels), 1), MAX_BLOOM_LEVELS)
+        taps = max(3, int(s.bloom_taps) | 1)
+        levels = self.bloom.targets(hdr_tex.width, hdr_tex.height, n)
+        threshold = max(float(s.bloom_threshold), 0.0) * lw_ref
+        with clock("bloom_prefilter", lambda: levels[0]["fb"]):
+            self.bloom.prefilter(hdr_tex, threshold, max(float(s.bloom_softness), 0.0) * threshold, exposure)
+        for k in range(n):
+            with clock(f"bloom_blur{k + 1}", lambda k=k: levels[k]["fb"]):
+                self.bloom.blur_level(k, taps)
+            if k + 1 < n:
+                with clock(f"bloom_down{k + 2}", lambda k=k: levels[k + 1]["fb"]):
+                    self.bloom.down(k)
+        weights = core_bloom.level_weights(n, s.bloom_falloff)
+        for k in range(n - 2, -1, -1):
+            with clock(f"bloom_up{k + 1}", lambda k=k: levels[k]["tmp_fb"]):
+                self.bloom.up(k, weights[k], weights[-1] if k + 2 == n else 1.0)
+        with clock("bloom_energy"):
+            stats.bloom_energy = self.bloom.energy() * float(s.bloom_intensity)
+        return self.bloom.result()
+
+    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, fb, w: int, h: int) -> None:
+        sh = sl.shader(final_spec(s.tonemap, 0 if bloom is None else len(self.bloom.levels), bool(s.use_vignette)))
+
+        def bind(sh):
+            sh.uniform_sampler("hdr", hdr_tex)
+            sh.uniform_float("exposure", float(exposure))
+            if bloom is not None:
+                sh.uniform_sampler("bloom", bloom)
+                sh.uniform_float("bloom_scale", float(s.bloom_intensity))  # level weights are in U_1
+            if s.use_vignette:
+                sh.uniform_float("vignette", [float(s.vignette_strength), float(s.vignette_radius),
+                                              float(s.vignette_softness), w / h])
+
+        sl.draw_fullscreen(sh, fb, w, h, bind)

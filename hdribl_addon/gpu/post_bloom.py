@@ -165,7 +165,7 @@ class BloomChain:
         """Texture of U_1 (B_1 when there is a single level)."""
         return self.levels[0]["tex"] if len(self.levels) == 1 else self.levels[0]["tmp"]
 
-    def energy(self, weights) -> float:
+    def energy(self) -> float:
         """Mean luminance the bloom adds (scene-linear, before intensity): read the smallest
         level (1/2^n of the frame, e.g. 60x34 texels at 1080p with 5 levels) - the blur and the
         box keep the mean, so every level has (to edge effects) the same mean."""
@@ -174,5 +174,4 @@ class BloomChain:
         buf = lv["fb"].read_color(0, 0, w, h, 4, 0, "FLOAT")
         buf.dimensions = w * h * 4
         a = np.asarray(buf, dtype=np.float64).reshape(h, w, 4)
-        del weights
         return float((a[..., :3] @ np.array((0.2126, 0.7152, 0.0722))).mean())
