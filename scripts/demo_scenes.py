@@ -48,11 +48,12 @@ import bpy
 import numpy as np
 from mathutils import Vector
 
-_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if _ROOT not in sys.path:
-    sys.path.insert(0, _ROOT)
+_HERE = os.path.dirname(os.path.abspath(__file__))
+for _p in (os.path.dirname(_HERE), _HERE):  # hdribl_addon, and teapot.py beside this file
+    if _p not in sys.path:
+        sys.path.insert(0, _p)
 
-from hdribl_addon.core.teapot import teapot_mesh  # noqa: E402
+from teapot import teapot_mesh  # noqa: E402  (scripts/teapot.py)
 
 RESOLUTION = (1280, 720)
 FOCAL_MM = 50.0
@@ -163,7 +164,7 @@ def add_uv_sphere(scene, name: str, location, radius: float = 1.0, material: str
 
 def add_teapot(scene, name: str = "Teapot", location=(0.0, 0.0, 0.0), scale: float = 0.6,
                segments: int = 12, material: str = "Porcelain"):
-    """The Utah teapot (core/teapot.py), smooth shaded, centred on ``location`` (x/y centre of
+    """The Utah teapot (scripts/teapot.py), smooth shaded, centred on ``location`` (x/y centre of
     its body, z centre of its height), ``scale`` times the classic size (3.15 tall)."""
     verts, tris = teapot_mesh(segments)
     me = bpy.data.meshes.new(name)

@@ -12,8 +12,9 @@ from hdribl_addon.core import irradiance as irradiance_ref
 from hdribl_addon.core.post_settings import PostSettings
 from hdribl_addon.core.scene_data import (
     CameraData, FrameData, InstanceData, MaterialData, ProbeRequest, look_at_view,
-    perspective_matrix, uv_sphere,
+    perspective_matrix,
 )
+from geometry import uv_sphere
 
 W, H = 160, 120
 CUBE = 256

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hdribl_addon.core import cubemap, probe_io
-from hdribl_addon.core.scene_data import sphere_hits
+from geometry import sphere_hits
 
 W, H = 120, 90
 

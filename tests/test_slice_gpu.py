@@ -8,8 +8,9 @@ from hdribl_addon.core import cubemap, fresnel, probe_io
 from hdribl_addon.core.post_settings import PostSettings
 from hdribl_addon.core.scene_data import (
     CameraData, FrameData, InstanceData, MaterialData, ProbeRequest, look_at_view,
-    perspective_matrix, sphere_hits, uv_sphere,
+    perspective_matrix,
 )
+from geometry import sphere_hits, uv_sphere
 
 W, H = 160, 120
 

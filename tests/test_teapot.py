@@ -1,10 +1,14 @@
-"""Tests of the Utah teapot tessellation (hdribl_addon/core/teapot.py)."""
+"""Tests of the Utah teapot tessellation (scripts/teapot.py, demo geometry)."""
 from __future__ import annotations
+
+import os
+import sys
 
 import numpy as np
 import pytest
 
-from hdribl_addon.core import teapot
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts"))
+import teapot  # noqa: E402
 
 
 def _edge_uses(tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
