@@ -1,7 +1,7 @@
 """Run Python code inside a GPU context in background Blender (tests, benchmarks, tools).
 
 Headless, ``gpu`` drawing works only inside ``RenderEngine.render()`` of a registered engine
-with ``bl_use_gpu_context = True`` (PLATFORM.md). :func:`run_in_gpu_context` registers such an
+with ``bl_use_gpu_context = True`` (docs/platform.md). :func:`run_in_gpu_context` registers such an
 engine once per process, renders a 4 x 4 frame with it in the current scene and returns what
 ``fn(*args, **kwargs)`` returned inside that context, re-raising its exception if any. The
 scene's engine and resolution are restored afterwards.

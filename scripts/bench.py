@@ -15,77 +15,17 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-for _p in (ROOT, os.path.join(ROOT, "scripts")):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
+HERE = os.path.dirname(os.path.abspath(__file__))
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)
 
 import numpy as np  # noqa: E402
 
-CASES: dict = {}
-OPT_IN: set = set()  # slow cases, run only when named with --case
-
-
-def case(name: str, gpu: bool = True, default: bool = True):
-    """Register a bench case ``fn(ctx) -> dict`` (``default=False``: only run when named)."""
-    def deco(fn):
-        CASES[name] = (fn, gpu)
-        if not default:
-            OPT_IN.add(name)
-        return fn
-    return deco
-
-
-class Ctx:
-    def __init__(self, width: int, height: int, repeat: int):
-        self.width, self.height, self.repeat = width, height, repeat
-        self._frame = None
-        self._tex = None
-
-    def frame(self) -> np.ndarray:
-        """A real HDRI (Blender's bundled 'sunset', peaks ~ 1e4) resized to the bench size."""
-        if self._frame is None:
-            import bpy
-
-            from hdribl_addon.core import probe_io
-
-            d = bpy.utils.system_resource("DATAFILES", path="studiolights/world")
-            img = probe_io.load_probe(os.path.join(d, "sunset.exr")).pixels
-            ys = (np.arange(self.height) * img.shape[0] // self.height)
-            xs = (np.arange(self.width) * img.shape[1] // self.width)
-            self._frame = np.ascontiguousarray(img[ys][:, xs, :3], np.float32)
-        return self._frame
-
-    def texture(self):
-        if self._tex is None:
-            import gpu
-
-            from hdribl_addon.gpu import shader_lib as sl
-
-            rgba = np.ones((self.height, self.width, 4), np.float32)
-            rgba[..., :3] = self.frame()
-            buf, keep = sl.float_buffer(rgba)
-            self._tex = gpu.types.GPUTexture((self.width, self.height), format="RGBA32F", data=buf)
-            del keep
-        return self._tex
-
-    def time(self, fn, repeat=None):
-        """Median wall time (ms) of ``fn()`` after one warm-up run; returns (ms, last result)."""
-        res = fn()
-        ts = []
-        for _ in range(repeat or self.repeat):
-            t = time.perf_counter()
-            res = fn()
-            ts.append((time.perf_counter() - t) * 1e3)
-        return statistics.median(ts), res
-
-
-def _finish(fb):
-    fb.read_color(0, 0, 1, 1, 4, 0, "FLOAT")
+import bench_lib  # noqa: E402  (the case registry and the helpers every bench file shares)
+from bench_lib import CASES, OPT_IN, Ctx, case, finish  # noqa: E402
 
 
 # --- cases ------------------------------------------------------------------------------------
@@ -142,53 +82,17 @@ def histogram(ctx):
                 pixels_in_other_bin=int(np.abs(got - ref_hist).sum() // 2))
 
 
-def _chain(ctx, settings, sync=False, compute_levels=None):
-    from hdribl_addon.gpu import shader_lib as sl
-    from hdribl_addon.gpu.post import PostChain
-
-    tex = ctx.texture()
-    chain = PostChain()
-    chain.sync_timing = sync
-    if compute_levels is not None:
-        chain.bloom.compute_levels = compute_levels
-
-    def run():
-        disp, st = chain.run(tex, settings, 0.0)
-        chain.finish()
-        return disp, st
-
-    ms, (disp, st) = ctx.time(run)
-    return ms, sl.read_texture(disp), st
-
-
-def _reference(ctx, s, st):
-    from hdribl_addon.core import bloom, luminance, tonemap
-
-    img = ctx.frame()
-    lum = luminance.frame_stats(img) if s.exposure_mode == "AUTO" else None
-    lw_ref = lum.log_avg if lum else s.key_base / st.exposure
-    b = bloom.bloom_reference(img, lw_ref, st.exposure, s) if s.use_bloom else None
-    return tonemap.combine(img, st.exposure, s, b)
-
-
-def _errors(disp, ref):
-    d = disp[..., :3].astype(np.float64)
-    rel = np.abs(d - ref) / np.maximum(np.abs(ref), 1e-3)
-    return dict(median_rel_err=float(np.median(rel)), p999_rel_err=float(np.percentile(rel, 99.9)),
-                max_abs_err=float(np.abs(d - ref).max()))
-
-
 @case("post_chain")
 def post_chain(ctx):
     """Reduction + exposure + bloom (5 levels, 9 taps) + vignette + Reinhard RGB, AUTO."""
     from hdribl_addon.core.post_settings import PostSettings
 
     s = PostSettings(use_vignette=True)
-    ms, disp, st = _chain(ctx, s)
+    ms, disp, st = bench_lib.chain(ctx, s)
     t = time.perf_counter()
-    ref = _reference(ctx, s, st)
+    ref = bench_lib.reference(ctx, s, st)
     ref_ms = (time.perf_counter() - t) * 1e3
-    return dict(ms=ms, ref_ms=ref_ms, **_errors(disp, ref), exposure_stops=st.exposure_stops,
+    return dict(ms=ms, ref_ms=ref_ms, **bench_lib.errors(disp, ref), exposure_stops=st.exposure_stops,
                 bloom_energy=st.bloom_energy)
 
 
@@ -199,9 +103,9 @@ def post_chain_options(ctx):
     from hdribl_addon.core.post_settings import PostSettings
 
     s = PostSettings(use_vignette=True, use_percentiles=False)
-    ms, disp, st = _chain(ctx, s, compute_levels=0)
-    ms_comp, disp_comp, _ = _chain(ctx, s, compute_levels=1)
-    ms_rob, _, _ = _chain(ctx, PostSettings(use_vignette=True), compute_levels=0)
+    ms, disp, st = bench_lib.chain(ctx, s, compute_levels=0)
+    ms_comp, disp_comp, _ = bench_lib.chain(ctx, s, compute_levels=1)
+    ms_rob, _, _ = bench_lib.chain(ctx, PostSettings(use_vignette=True), compute_levels=0)
     return dict(ms=ms, ref_ms=None, ms_compute_blur1=ms_comp, ms_robust_key=ms_rob,
                 compute_blur1_over_fragment=ms_comp / ms, robust_over_minmax=ms_rob / ms,
                 max_abs_diff_compute_vs_fragment=float(np.abs(disp_comp - disp).max()))
@@ -212,7 +116,7 @@ def post_passes(ctx):
     """The same chain with every pass finished before its clock stops: per-pass times."""
     from hdribl_addon.core.post_settings import PostSettings
 
-    ms, _, st = _chain(ctx, PostSettings(use_vignette=True), sync=True)
+    ms, _, st = bench_lib.chain(ctx, PostSettings(use_vignette=True), sync=True)
     return dict(ms=ms, ref_ms=None, pass_ms={k: round(v, 2) for k, v in st.pass_ms.items()})
 
 
@@ -222,11 +126,11 @@ def tonemap_only(ctx):
     from hdribl_addon.core.post_settings import PostSettings
 
     s = PostSettings(exposure_mode="MANUAL", exposure=-2.0, use_bloom=False, use_vignette=True)
-    ms, disp, st = _chain(ctx, s)
+    ms, disp, st = bench_lib.chain(ctx, s)
     t = time.perf_counter()
-    ref = _reference(ctx, s, st)
+    ref = bench_lib.reference(ctx, s, st)
     ref_ms = (time.perf_counter() - t) * 1e3
-    return dict(ms=ms, ref_ms=ref_ms, **_errors(disp, ref), passes=st.passes)
+    return dict(ms=ms, ref_ms=ref_ms, **bench_lib.errors(disp, ref), passes=st.passes)
 
 
 def _blur_case(ctx, linear, compute=False):
@@ -245,10 +149,10 @@ def _blur_case(ctx, linear, compute=False):
     def run():
         ch.prefilter(tex, 0.0, 0.0, 0.0)
         ch.blur_level(0, 9)
-        _finish(ch.levels[0]["fb"])
+        finish(ch.levels[0]["fb"])
 
     ms_all, _ = ctx.time(run)
-    ms_pre, _ = ctx.time(lambda: (ch.prefilter(tex, 0.0, 0.0, 0.0), _finish(ch.levels[0]["fb"])))
+    ms_pre, _ = ctx.time(lambda: (ch.prefilter(tex, 0.0, 0.0, 0.0), finish(ch.levels[0]["fb"])))
     ch.prefilter(tex, 0.0, 0.0, 0.0)
     ch.blur_level(0, 9)
     got = sl.read_texture(ch.levels[0]["tex"])[..., :3]
@@ -371,16 +275,13 @@ def eevee_baseline(ctx):
     import demo_scenes
     from hdribl_addon import frames
 
-    sys.path.insert(0, os.path.join(ROOT, "tests"))
-    from cycles_reference import make_world
-
     if not hasattr(bpy.types.Scene, "hdribl"):
         import hdribl_addon
 
         hdribl_addon.register()
     scene = demo_scenes.build_demo("default", reset_mode="clear")
     d = bpy.utils.system_resource("DATAFILES", path="studiolights/world")
-    scene.world = make_world(os.path.join(d, "sunset.exr"), name="bench_eevee_world")
+    scene.world = demo_scenes.make_world(os.path.join(d, "sunset.exr"), name="bench_eevee_world")
     scene.render.resolution_x, scene.render.resolution_y = ctx.width, ctx.height
     scene.render.resolution_percentage = 100
     scene.view_settings.view_transform = "Standard"
@@ -412,16 +313,10 @@ def _run_gpu(jobs):
     return run_in_gpu_context(jobs)
 
 
-# probe cases (cube storage formats, irradiance, caching) live in scripts/bench_probe.py
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import bench_probe  # noqa: E402
-
-bench_probe.register(case)
-
-# sweeps of the user-facing quality knobs (cube size, irradiance method, bloom taps/levels)
-import bench_knobs  # noqa: E402
-
-bench_knobs.register(case)
+# probe cases (cube storage formats, irradiance, caching) and sweeps of the user-facing quality
+# knobs (cube size, irradiance method, bloom taps/levels): importing them registers their cases
+import bench_probe  # noqa: E402, F401
+import bench_knobs  # noqa: E402, F401
 
 
 def main(argv=None) -> int:
@@ -466,7 +361,7 @@ def main(argv=None) -> int:
             try:
                 return run_cases(True)
             finally:
-                ctx._tex = None
+                ctx.release()
                 pipeline.release_all()  # inside the GPU context, before the process exits
 
         results.update(_run_gpu(gpu_cases))

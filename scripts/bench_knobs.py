@@ -1,4 +1,4 @@
-"""Speed against error for the user-facing quality knobs (bench.py calls register()).
+"""Speed against error for the user-facing quality knobs (cases of scripts/bench.py).
 
     python scripts/bench.py --case knob_cube_size knob_irradiance knob_bloom_taps knob_bloom_levels
 
@@ -20,6 +20,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from bench_lib import chain, case, errors, reference
+
 VIEW = (480, 270)
 
 
@@ -36,6 +38,7 @@ def _camera(w, h):
                       projection=perspective_matrix(np.radians(60), w / h, 0.1, 100.0), width=w, height=h)
 
 
+@case("knob_cube_size")
 def knob_cube_size(ctx) -> dict:
     """cube_size 128..2048: cold build + background time, background error vs the fp64 latlong."""
     from hdribl_addon.core import cubemap, probe_io
@@ -60,7 +63,7 @@ def knob_cube_size(ctx) -> dict:
         probe_gpu.evaluate(probe, np.array([[0.0, 0.0, 1.0]]))  # waits for the GPU
         build_ms = (time.perf_counter() - t) * 1e3
         cache = probe_gpu.ProbeCache()
-        cache._items[req] = probe
+        cache.put(req, probe)
         pipe = Pipeline(probes=cache)
         frame = FrameData(camera=cam, probe=req, post=post)
         ms, res = ctx.time(lambda: pipe.render(frame, read_display=False), 3)
@@ -72,6 +75,7 @@ def knob_cube_size(ctx) -> dict:
     return out
 
 
+@case("knob_irradiance", gpu=False)
 def knob_irradiance(ctx) -> dict:
     """SH9 vs CONVOLUTION: CPU build time and error vs brute-force fp64 per bundled probe."""
     from hdribl_addon.core import irradiance, probe_io
@@ -97,34 +101,27 @@ def knob_irradiance(ctx) -> dict:
 def _bloom_sweep(ctx, field: str, values, widest) -> dict:
     from hdribl_addon.core.post_settings import PostSettings
 
-    from bench import _chain, _errors, _reference  # noqa: PLC0415 (bench imports us)
-
     base = PostSettings(exposure_mode="MANUAL", exposure=-2.0, use_vignette=False)
-    _, widest_img, _ = _chain(ctx, replace(base, **{field: widest}))
+    _, widest_img, _ = chain(ctx, replace(base, **{field: widest}))
     out = {}
     for v in values:
         s = replace(base, **{field: v})
-        ms, disp, st = _chain(ctx, s)
-        ref = _reference(ctx, s, st)
+        ms, disp, st = chain(ctx, s)
+        ref = reference(ctx, s, st)
         diff = np.abs(disp[..., :3] - widest_img[..., :3]).mean() / max(widest_img[..., :3].mean(), 1e-9)
         out[f"{field}={v}"] = dict(ms=round(ms, 2), mean_rel_diff_vs_widest=float(diff),
-                                   gpu_vs_fp64=_errors(disp, ref)["median_rel_err"])
+                                   gpu_vs_fp64=errors(disp, ref)["median_rel_err"])
     out["ms"] = out[f"{field}={getattr(base, field)}"]["ms"]
     return out
 
 
+@case("knob_bloom_taps")
 def knob_bloom_taps(ctx) -> dict:
     """bloom_taps 5..13: chain time, difference from 13 taps, GPU vs fp64."""
     return _bloom_sweep(ctx, "bloom_taps", (5, 7, 9, 11, 13), 13)
 
 
+@case("knob_bloom_levels")
 def knob_bloom_levels(ctx) -> dict:
     """bloom_levels 1..6: chain time, difference from 6 levels, GPU vs fp64."""
     return _bloom_sweep(ctx, "bloom_levels", (1, 2, 3, 4, 5, 6), 6)
-
-
-def register(case) -> None:
-    case("knob_cube_size")(knob_cube_size)
-    case("knob_irradiance", gpu=False)(knob_irradiance)
-    case("knob_bloom_taps")(knob_bloom_taps)
-    case("knob_bloom_levels")(knob_bloom_levels)

@@ -1,6 +1,6 @@
 """Probe cases of scripts/bench.py: 1024 x 512 EXR -> 256² cube + SH9 irradiance, per storage.
 
-    python scripts/bench.py --case probe_FP32 probe_RGBE8 ...   (bench.py calls register())
+    python scripts/bench.py --case probe_FP32 probe_RGBE8 ...
 
 Each case reports, for its storage format: ``cold_ms`` (empty memory and disk caches: decode,
 hash, disk write, GPU cube build, SH9, GPU finished) and ``cold_stages_ms`` (its parts, from
@@ -9,8 +9,8 @@ cache: what a second Blender session pays), ``cached_ms`` (same ProbeCache: what
 frame pays), ``convolution_ms`` (the convolution cube instead of SH9, cold), GPU memory, and
 errors of probe_radiance at 8192 random directions against FP32 and against the fp64 latlong
 lookup (at 256² the latter is dominated by resampling, the same for every format).
-``probe_RGBE8_naive_filter``: errors of the default RGBE8 path and of the naive "filter the
-encoded texels" shader variant at sharp edges (the report's exponent toggling).
+The naive "filter the encoded texels" RGBE variant is measured by its test
+(tests/test_probe_rgbe_gpu_naive.py), not here.
 """
 from __future__ import annotations
 
@@ -21,6 +21,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from bench_lib import case
 
 STORAGES = ("FP32", "FP16", "RGBE16", "RGBE8")
 PROBE = "sunset.exr"
@@ -64,7 +66,7 @@ def probe_case(ctx, storage: str, repeat: int | None = None) -> dict:
     def cold(method="SH9"):
         d = tempfile.mkdtemp(dir=tmp)
         os.environ["HDRIBL_CACHE_DIR"] = d
-        probe_store._hash_memo.clear()
+        probe_store.forget_hashes()
         t = time.perf_counter()
         p = build(probe_gpu.ProbeCache(), method)
         ms = (time.perf_counter() - t) * 1e3
@@ -123,28 +125,5 @@ def probe_case(ctx, storage: str, repeat: int | None = None) -> dict:
                 cold_stages_ms={k: round(statistics.median(v), 2) for k, v in stages.items()})
 
 
-def rgbe_naive_filter_case(ctx) -> dict:
-    """RGBE8 edges 1->1000, 0.9->1.1, 0.99->1.01: decode-then-filter vs naive (tests/test_probe_rgbe_gpu_naive.py)."""
-    import sys
-
-    tests = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests")
-    if tests not in sys.path:
-        sys.path.insert(0, tests)
-    import test_probe_rgbe_gpu_naive as naive
-
-    t = time.perf_counter()
-    errs = naive.edge_errors()
-    out = dict(ms=(time.perf_counter() - t) * 1e3)
-    keys = ("default_vs_decoded_max", "default_vs_exact_over_bound", "naive_vs_decoded_max",
-            "naive_vs_decoded_median_at_edge", "naive_fp64_model_max", "naive_fp64_model_median_at_edge")
-    for name, e in errs.items():
-        for k in keys:
-            out[f"{name}:{k}"] = e[k]
-    return out
-
-
-def register(case) -> None:
-    """Add the probe cases to bench.py's registry (``case(name, gpu=True)`` decorator)."""
-    for st in STORAGES:
-        case(f"probe_{st}", gpu=True)(lambda ctx, st=st: probe_case(ctx, st))
-    case("probe_RGBE8_naive_filter", gpu=True)(rgbe_naive_filter_case)
+for _storage in STORAGES:
+    case(f"probe_{_storage}", gpu=True)(lambda ctx, st=_storage: probe_case(ctx, st))

@@ -268,6 +268,27 @@ def default(scene):
 _BUILDERS = {"default": default, "spheres": spheres, "teapot": teapot, "suzanne": suzanne}
 
 
+def make_world(hdri_path: str, name: str = "hdribl_ref_world", strength: float = 1.0,
+               projection: str = "EQUIRECTANGULAR", check_existing: bool = True):
+    """World whose Background is an Environment Texture (linear interpolation) of ``hdri_path``
+    with the node's ``projection`` ('EQUIRECTANGULAR' or 'MIRROR_BALL')."""
+    world = bpy.data.worlds.new(name)
+    if world.node_tree is None:     # Blender 5.0 always gives new worlds a node tree
+        world.use_nodes = True
+    nt = world.node_tree
+    nt.nodes.clear()
+    env = nt.nodes.new("ShaderNodeTexEnvironment")
+    env.image = bpy.data.images.load(hdri_path, check_existing=check_existing)
+    env.interpolation = "Linear"
+    env.projection = projection
+    bg = nt.nodes.new("ShaderNodeBackground")
+    bg.inputs["Strength"].default_value = strength
+    out = nt.nodes.new("ShaderNodeOutputWorld")
+    nt.links.new(env.outputs["Color"], bg.inputs["Color"])
+    nt.links.new(bg.outputs["Background"], out.inputs["Surface"])
+    return world
+
+
 def build_demo(scene_name: str = "default", reset_mode: str | None = "factory"):
     """Build demo scene ``scene_name`` ('default' | 'spheres' | 'teapot' | 'suzanne') in
     ``bpy.context.scene`` after ``reset(reset_mode)``; returns that scene. Adds a camera

@@ -1,7 +1,7 @@
 """Shared pytest fixtures.
 
 GPU code can only run inside ``RenderEngine.render()`` of a registered engine with
-``bl_use_gpu_context = True`` (see PLATFORM.md): ``gpu_run(fn, *args)`` does that
+``bl_use_gpu_context = True`` (see docs/platform.md): ``gpu_run(fn, *args)`` does that
 (hdribl_addon/headless.py) and returns what ``fn(*args)`` returned inside the GPU context.
 """
 from __future__ import annotations

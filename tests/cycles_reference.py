@@ -42,6 +42,11 @@ _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if _ROOT not in sys.path:          # run as a script: python tests/cycles_reference.py
     sys.path.insert(0, _ROOT)
 
+_SCRIPTS = os.path.join(_ROOT, "scripts")
+if _SCRIPTS not in sys.path:
+    sys.path.insert(0, _SCRIPTS)
+
+from demo_scenes import make_world  # noqa: E402, F401  (the Environment Texture world; cr.make_world)
 from hdribl_addon.core.oiio import oiio  # noqa: E402
 
 SCENE_NAME = "hdribl_cycles_reference"
@@ -236,27 +241,6 @@ def _sphere_material(kind: str):
         if hasattr(mat.hdribl, "color"):
             mat.hdribl.color = (1.0, 1.0, 1.0)
     return mat
-
-
-def make_world(hdri_path: str, name: str = "hdribl_ref_world", strength: float = 1.0,
-               projection: str = "EQUIRECTANGULAR", check_existing: bool = True):
-    """World whose Background is an Environment Texture (linear interpolation) of ``hdri_path``
-    with the node's ``projection`` ('EQUIRECTANGULAR' or 'MIRROR_BALL')."""
-    world = bpy.data.worlds.new(name)
-    if world.node_tree is None:     # Blender 5.0 always gives new worlds a node tree
-        world.use_nodes = True
-    nt = world.node_tree
-    nt.nodes.clear()
-    env = nt.nodes.new("ShaderNodeTexEnvironment")
-    env.image = bpy.data.images.load(hdri_path, check_existing=check_existing)
-    env.interpolation = "Linear"
-    env.projection = projection
-    bg = nt.nodes.new("ShaderNodeBackground")
-    bg.inputs["Strength"].default_value = strength
-    out = nt.nodes.new("ShaderNodeOutputWorld")
-    nt.links.new(env.outputs["Color"], bg.inputs["Color"])
-    nt.links.new(bg.outputs["Background"], out.inputs["Surface"])
-    return world
 
 
 def make_sphere_world_scene(hdri_path: str, material: str = "MIRROR", width: int = 96,

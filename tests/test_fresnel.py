@@ -1,4 +1,4 @@
-"""Tests of hdribl_addon/core/fresnel.py against closed forms and REFERENCES.md numbers."""
+"""Tests of hdribl_addon/core/fresnel.py against closed forms and the numbers of docs/references.md."""
 from __future__ import annotations
 
 import numpy as np
@@ -24,7 +24,7 @@ def test_schlick_vs_exact_max_error_at_n_1_5():
     c = np.linspace(0.0, 1.0, 100001)
     d = np.abs(F.schlick(c, 1.0, 1.5) - F.dielectric_exact(c, 1.0, 1.5))
     k = int(np.argmax(d))
-    # REFERENCES.md: max abs error 0.036 at cos theta ~ 0.09 (measured 0.03569 at 0.0876).
+    # docs/references.md (Schlick): max abs error 0.036 at cos theta ~ 0.09 (measured 0.03569 at 0.0876).
     assert d[k] == pytest.approx(0.036, abs=0.003)
     assert c[k] == pytest.approx(0.09, abs=0.01)
 

@@ -145,7 +145,7 @@ def test_glass_seen_from_inside_total_internal_reflection(gpu_run, courtyard):
 def test_glass_exact_fresnel_changes_grazing_pixels_as_predicted(gpu_run, courtyard):
     """Schlick vs the exact dielectric Fresnel on the GPU: near the silhouette (cos θ < 0.3)
     the pixels change by ΔF (L_reflected - color L_refracted), ΔF up to 0.036 at ior 1.5
-    (REFERENCES.md); at normal incidence both give F0 = 0.04 and nothing changes."""
+    (docs/references.md); at normal incidence both give F0 = 0.04 and nothing changes."""
     cam = _camera()
     (schlick_img, exact_img), probe_img, _ = gpu_run(
         _render, courtyard, cam,

@@ -23,7 +23,7 @@ Sources
 - GLSL 4.50 specification, sec. 8.5 (Geometric Functions): ``reflect`` and ``refract``.
 
 Numbers (n = 1.5, from air): F(0) = 0.04 for both models; max |Schlick - exact| = 0.036 at
-cos theta ~ 0.09 (REFERENCES.md), checked in tests/test_fresnel.py.
+cos theta ~ 0.09 (docs/references.md: Schlick), checked in tests/test_fresnel.py.
 """
 from __future__ import annotations
 

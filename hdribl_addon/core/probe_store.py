@@ -60,6 +60,11 @@ def cache_dir() -> str | None:
     return os.path.join(base, "hdribl")
 
 
+def forget_hashes() -> None:
+    """Forget the remembered file hashes (the next load hashes again, as a new process would)."""
+    _hash_memo.clear()
+
+
 def file_hash(path: str) -> str:
     """Content hash of a file (see the module docstring), remembered per (path, size, mtime)."""
     st = os.stat(path)

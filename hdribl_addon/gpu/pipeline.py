@@ -113,7 +113,7 @@ _SHARED_PIPELINES: dict = {}
 
 
 def shared_probe_cache() -> probe_gpu.ProbeCache:
-    """One probe cache per process: GPU textures outlive a render() call (PLATFORM.md), so a
+    """One probe cache per process: GPU textures outlive a render() call (docs/platform.md), so a
     second render with the same probe and settings converts nothing."""
     if not _SHARED_PROBES:
         _SHARED_PROBES.append(probe_gpu.ProbeCache())

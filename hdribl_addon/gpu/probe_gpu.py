@@ -202,6 +202,11 @@ class ProbeCache:
         self.conversions = 0
         self.decodes = 0
 
+    def put(self, request: ProbeRequest, probe: GPUProbe) -> None:
+        """Keep ``probe`` (built by the caller) as the one ``request`` gets."""
+        self._items.pop(request, None)
+        self._items[request] = probe
+
     def get(self, request: ProbeRequest) -> GPUProbe:
         hit = self._items.pop(request, None)
         if hit is None:

@@ -2,7 +2,7 @@
 
 A pass describes its shader with a frozen :class:`ShaderSpec` (sources, samplers, images,
 push constants, defines). :func:`shader` compiles each distinct spec once per process and
-caches it; GPU objects stay valid across ``render()`` calls (PLATFORM.md). ``gpu`` is imported
+caches it; GPU objects stay valid across ``render()`` calls (docs/platform.md). ``gpu`` is imported
 lazily, never at import or register time.
 
 Sources hold functions and ``void main()`` only: no ``#version``, ``uniform``, ``in``/``out``.
