@@ -61,12 +61,14 @@ def blur_spec(taps: int, linear: bool = BLUR_LINEAR) -> sl.ShaderSpec:
 
 
 def blur_comp_spec(taps: int, fmt: str = FORMAT) -> sl.ShaderSpec:
+    span = BLUR_GROUP + 2 * ((int(taps) - 1) // 2)  # SPAN of post_bloom_blur_comp.glsl
     return sl.compute_spec(
         name="hdribl_bloom_blur_comp",
         sources=("post_bloom_blur_comp.glsl",),
         samplers=((0, "FLOAT_2D", "src"),),
         images=((0, fmt, "FLOAT_2D", "dst", ("WRITE",)),),
         defines=(("TAPS", int(taps)), ("BLUR_W", _weights_literal(taps)), ("GROUP", BLUR_GROUP)),
+        shared=(("vec3", "s_src", span * span), ("vec3", "s_x", span * BLUR_GROUP)),
         local_group_size=(BLUR_GROUP, BLUR_GROUP, 1),
     )
 

@@ -34,6 +34,7 @@ def _spec(sum_pass: bool, tile: int) -> sl.ShaderSpec:
         images=((0, "R32F", "FLOAT_2D", "dst", ("WRITE",)),),
         push=() if sum_pass else (("INT", "stride"),),
         defines=defines + ((("HIST_SUM", 1),) if sum_pass else ()),
+        shared=() if sum_pass else (("uint", "s_hist", lum.HIST_BINS),),
         local_group_size=(SUM_GROUP, 1, 1) if sum_pass else (GROUP, GROUP, 1),
     )
 

@@ -30,6 +30,7 @@ def _comp_spec(first: bool, tile: int) -> sl.ShaderSpec:
         samplers=((0, "FLOAT_2D", "src"),),
         images=((0, "RGBA32F", "FLOAT_2D", "dst", ("WRITE",)),),
         defines=(("GROUP", GROUP), ("TILE", tile)) + ((("REDUCE_FIRST", 1),) if first else ()),
+        shared=(("vec4", "s_part", GROUP * GROUP),),
         local_group_size=(GROUP, GROUP, 1),
     )
 

@@ -43,6 +43,7 @@ class ShaderSpec:
     type, name, qualifiers); ``push``: (type, name); ``defines``: (name, value).
     ``vertex_in``: (slot, type, name) attributes; ``varyings``: (type, name) vertex outputs.
     ``typedef``: struct declarations; ``uniform_bufs``: (slot, struct name, name).
+    ``shared``: compute work-group arrays (type, name, length); see :func:`_shared_source`.
     """
 
     name: str
@@ -57,6 +58,7 @@ class ShaderSpec:
     varyings: tuple = (("VEC2", "uv"),)
     typedef: str = ""
     uniform_bufs: tuple = ()
+    shared: tuple = ()
     compute: bool = False
     local_group_size: tuple = (16, 16, 1)
 
@@ -66,12 +68,24 @@ def compute_spec(**fields) -> ShaderSpec:
     return ShaderSpec(compute=True, outputs=(), vertex=(), vertex_in=(), varyings=(), **fields)
 
 
+def _shared_source(shared: tuple) -> str:
+    """Declarations of ``shared`` work-group arrays, given to the create-info as typedef source.
+
+    Blender 5.1+ rewrites the sources of Python shaders and drops ``shared`` declarations
+    written in ``compute_source`` (every compute shader then fails to compile); the typedef
+    source is passed through on 4.5, 5.0 and 5.3 alike (docs/platform.md), so shared memory is
+    always declared here, never in a .glsl file.
+    """
+    return "".join(f"shared {typ} {name}[{int(n)}];\n" for typ, name, n in shared)
+
+
 def _build(spec: ShaderSpec):
     import gpu
 
     info = gpu.types.GPUShaderCreateInfo()
-    if spec.typedef:
-        info.typedef_source(spec.typedef)
+    typedef = spec.typedef + _shared_source(spec.shared)
+    if typedef:
+        info.typedef_source(typedef)
     for slot, typ, name in spec.uniform_bufs:
         info.uniform_buf(slot, typ, name)
     for k, v in spec.defines:

@@ -6,8 +6,8 @@
  * rounding to the level's format. Reference: core/bloom.py blur_separable. */
 #define R ((TAPS - 1) / 2)
 #define SPAN (GROUP + 2 * R)
-shared vec3 s_src[SPAN * SPAN];
-shared vec3 s_x[SPAN * GROUP];
+/* shared vec3 s_src[SPAN * SPAN], s_x[SPAN * GROUP]: declared by gpu/post_bloom.py
+ * blur_comp_spec (shader_lib shared). */
 
 void main()
 {

@@ -8,7 +8,7 @@
  * Population = the reduction's Lmin population: finite luminance, > 0 (negative channels
  * count as black, post_common.glsl stats_pixel). Out-of-range L go to the first / last bin. */
 #ifndef HIST_SUM
-shared uint s_hist[HIST_BINS];
+/* shared uint s_hist[HIST_BINS]: declared by gpu/post_histogram.py (shader_lib shared). */
 
 void main()
 {

@@ -2,7 +2,7 @@
  * CUDA"): each work group folds a TILE x TILE block (REDUCE_FIRST: pixels of the HDR frame) or,
  * as a single group, the whole partials texture, into shared memory, then a tree of barriers
  * halves it to one texel written at the group's id. Reference: core/luminance.py. */
-shared vec4 s_part[GROUP * GROUP];
+/* shared vec4 s_part[GROUP * GROUP]: declared by gpu/post_reduce.py (shader_lib shared). */
 
 void main()
 {
