@@ -254,6 +254,7 @@ def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_
         sources=PROBE_SOURCES + (IRRADIANCE_SOURCES if irradiance else ()) + ("probe_eval_frag.glsl",),
         samplers=PROBE_SAMPLERS + (IRRADIANCE_SAMPLERS if irradiance else ()) + ((2, "FLOAT_2D", "dirs"),),
         defines=defines,
+        push=(("FLOAT", "eval_scale"),),  # used, so sampler binds cannot hit a sampler (shader_lib._check_bindable)
     )
     if irradiance and probe.irr is None:
         probe.ensure_irradiance()
@@ -262,6 +263,7 @@ def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_
     def bind(s):
         probe.bind(s)
         s.uniform_sampler("dirs", src)
+        s.uniform_float("eval_scale", 1.0)  # after the samplers (shader_lib._check_bindable)
 
     sl.draw_fullscreen(sh, fb, w, h, bind)
     res = sl.read_texture(out)  # rows bottom-up = row index order of gl_FragCoord.y

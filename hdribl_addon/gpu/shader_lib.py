@@ -79,8 +79,24 @@ def _shared_source(shared: tuple) -> str:
     return "".join(f"shared {typ} {name}[{int(n)}];\n" for typ, name, n in shared)
 
 
+def _check_bindable(spec: ShaderSpec) -> None:
+    """Refuse a spec whose samplers Blender 5.1+ would bind wrongly.
+
+    On 5.1+ (OpenGL) ``GPUShader.uniform_sampler`` also writes the texture unit into the
+    program's uniform location 0. With a push constant in use that is the push constant (set
+    push constants after the samplers; a float one rejects the write); without one it is the
+    first active sampler, which then reads whatever texture was bound last (docs/platform.md).
+    So a shader with two or more samplers must use a push constant.
+    """
+    if len(spec.samplers) > 1 and not spec.push and not spec.compute:
+        raise ValueError(f"shader {spec.name!r}: {len(spec.samplers)} samplers need a push constant "
+                         "(Blender 5.1+ sampler binding, see shader_lib._check_bindable)")
+
+
 def _build(spec: ShaderSpec):
     import gpu
+
+    _check_bindable(spec)
 
     info = gpu.types.GPUShaderCreateInfo()
     typedef = spec.typedef + _shared_source(spec.shared)
