@@ -43,6 +43,7 @@ class ShaderSpec:
     type, name, qualifiers); ``push``: (type, name); ``defines``: (name, value).
     ``vertex_in``: (slot, type, name) attributes; ``varyings``: (type, name) vertex outputs.
     ``typedef``: struct declarations; ``uniform_bufs``: (slot, struct name, name).
+    ``shared``: compute work-group arrays (type, name, length); see :func:`_shared_source`.
     """
 
     name: str
@@ -57,6 +58,7 @@ class ShaderSpec:
     varyings: tuple = (("VEC2", "uv"),)
     typedef: str = ""
     uniform_bufs: tuple = ()
+    shared: tuple = ()
     compute: bool = False
     local_group_size: tuple = (16, 16, 1)
 
@@ -66,12 +68,40 @@ def compute_spec(**fields) -> ShaderSpec:
     return ShaderSpec(compute=True, outputs=(), vertex=(), vertex_in=(), varyings=(), **fields)
 
 
+def _shared_source(shared: tuple) -> str:
+    """Declarations of ``shared`` work-group arrays, given to the create-info as typedef source.
+
+    Blender 5.1+ rewrites the sources of Python shaders and drops ``shared`` declarations
+    written in ``compute_source`` (every compute shader then fails to compile); the typedef
+    source is passed through on 4.5, 5.0 and 5.3 alike (docs/platform.md), so shared memory is
+    always declared here, never in a .glsl file.
+    """
+    return "".join(f"shared {typ} {name}[{int(n)}];\n" for typ, name, n in shared)
+
+
+def _check_bindable(spec: ShaderSpec) -> None:
+    """Refuse a spec whose samplers Blender 5.1+ would bind wrongly.
+
+    On 5.1+ (OpenGL) ``GPUShader.uniform_sampler`` also writes the texture unit into the
+    program's uniform location 0. With a push constant in use that is the push constant (set
+    push constants after the samplers; a float one rejects the write); without one it is the
+    first active sampler, which then reads whatever texture was bound last (docs/platform.md).
+    So a shader with two or more samplers must use a push constant.
+    """
+    if len(spec.samplers) > 1 and not spec.push and not spec.compute:
+        raise ValueError(f"shader {spec.name!r}: {len(spec.samplers)} samplers need a push constant "
+                         "(Blender 5.1+ sampler binding, see shader_lib._check_bindable)")
+
+
 def _build(spec: ShaderSpec):
     import gpu
 
+    _check_bindable(spec)
+
     info = gpu.types.GPUShaderCreateInfo()
-    if spec.typedef:
-        info.typedef_source(spec.typedef)
+    typedef = spec.typedef + _shared_source(spec.shared)
+    if typedef:
+        info.typedef_source(typedef)
     for slot, typ, name in spec.uniform_bufs:
         info.uniform_buf(slot, typ, name)
     for k, v in spec.defines:
