@@ -1,4 +1,16 @@
-"""Settings of hdribl: ``scene.hdribl`` and ``material.hdribl``.
+"""Settings of hdribl, one PropertyGroup per ID as Cycles does it:
+
+* ``world.hdribl``: the light probe (file, layout, rotation, GPU storage, cube size, irradiance
+  method). A probe is world data: scenes that share a World share its probe.
+* ``scene.hdribl``: exposure, tone mapping and effects (camera-like settings of one scene).
+* ``material.hdribl``: the BRDF.
+
+A scene without a World is lit by the shipped default probe with the default settings below
+(scene.py ``probe_request``); the probe panel offers to add a World.
+
+Files saved before the probe settings moved to the World keep them in ``scene.hdribl``: a
+``load_post`` handler (:func:`migrate_probe_settings`) copies them to the scene's World (made
+if it has none) once, and removes them from the scene.
 
 These names are a contract for scripts and tests (``scripts/render.py``, the test suite):
 keep them stable, add freely. Update callbacks only tag a redraw; the engine reads the values
@@ -7,6 +19,7 @@ through ``scene.py`` into plain dataclasses.
 from __future__ import annotations
 
 import bpy
+from bpy.app.handlers import persistent
 from bpy.props import (
     BoolProperty,
     EnumProperty,
@@ -19,7 +32,7 @@ from bpy.props import (
 
 
 def _tag_redraw(self, context):
-    """Tag the owning ID (scene or material) so the depsgraph reaches view_update."""
+    """Tag the owning ID (world, scene or material) so the depsgraph reaches view_update."""
     self.id_data.update_tag()
 
 
@@ -38,6 +51,19 @@ STORAGES = (
     ("FP16", "Half Float", "RGBA16F: 8 bytes per texel; values above 65504 are clamped and the clamped energy reported"),
     ("FP32", "Float", "RGBA32F: exact, 16 bytes per texel"),
 )
+PROBE_LAYOUTS = (
+    ("AUTO", "Automatic", "2:1 latitude-longitude, 4:3 / 3:4 crosses, square mirror ball, *_px files six faces"),
+    ("LATLONG", "Latitude-Longitude", "Equirectangular, as Blender's Environment Texture reads it"),
+    ("ANGULAR", "Angular Map", "Debevec light probe: radius proportional to the angle from the centre (-Y)"),
+    ("MIRROR_BALL", "Mirror Ball", "Chrome ball seen from -Y, as Blender's Mirror Ball projection reads it"),
+    ("VCROSS", "Vertical Cross", "Cube faces in a 3:4 vertical cross (Y-up faces, -Z rotated 180 degrees)"),
+    ("HCROSS", "Horizontal Cross", "Cube faces in a 4:3 horizontal cross (Y-up faces)"),
+    ("FACES", "Six Face Files", "Six files named *_px, *_nx, *_py, *_ny, *_pz, *_nz (or posx..., right/left...)"),
+)
+IRRADIANCES = (
+    ("CONVOLUTION", "Convolution Cube", "The report's cosine-convolved cube map (16 texels per face): 0.2-1 % mean error on the shipped probes"),
+    ("SH9", "Spherical Harmonics", "Nine coefficients (Ramamoorthi and Hanrahan), windowed so they are never negative: faster to build, 2-24 % mean error under a sun"),
+)
 BRDFS = (
     ("MIRROR", "Mirror", "Perfect mirror: the probe seen in the reflection direction, tinted by the colour"),
     ("GLASS", "Glass", "Refraction and reflection mixed by Fresnel's term"),
@@ -46,8 +72,7 @@ BRDFS = (
 )
 
 
-class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
-    # --- probe -----------------------------------------------------------------------------
+class HDRIBL_WorldSettings(bpy.types.PropertyGroup):
     probe: StringProperty(
         name="Probe",
         description="Light probe image (.hdr, .exr). Empty: the World's Environment Texture image if there is one, else the default shipped probe",
@@ -73,15 +98,7 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     probe_layout: EnumProperty(
         name="Probe Layout",
         description="How the probe image maps to directions (Automatic: from the aspect ratio and file name)",
-        items=(
-            ("AUTO", "Automatic", "2:1 latitude-longitude, 4:3 / 3:4 crosses, square mirror ball, *_px files six faces"),
-            ("LATLONG", "Latitude-Longitude", "Equirectangular, as Blender's Environment Texture reads it"),
-            ("ANGULAR", "Angular Map", "Debevec light probe: radius proportional to the angle from the centre (-Y)"),
-            ("MIRROR_BALL", "Mirror Ball", "Chrome ball seen from -Y, as Blender's Mirror Ball projection reads it"),
-            ("VCROSS", "Vertical Cross", "Cube faces in a 3:4 vertical cross (Y-up faces, -Z rotated 180 degrees)"),
-            ("HCROSS", "Horizontal Cross", "Cube faces in a 4:3 horizontal cross (Y-up faces)"),
-            ("FACES", "Six Face Files", "Six files named *_px, *_nx, *_py, *_ny, *_pz, *_nz (or posx..., right/left...)"),
-        ),
+        items=PROBE_LAYOUTS,
         default="AUTO",
         update=_tag_redraw,
     )
@@ -95,13 +112,13 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     irradiance: EnumProperty(
         name="Irradiance",
         description="How diffuse and porcelain materials get the probe's irradiance",
-        items=(
-            ("CONVOLUTION", "Convolution Cube", "The report's cosine-convolved cube map (16 texels per face): 0.2-1 % mean error on the shipped probes"),
-            ("SH9", "Spherical Harmonics", "Nine coefficients (Ramamoorthi and Hanrahan), windowed so they are never negative: faster to build, 2-24 % mean error under a sun"),
-        ),
+        items=IRRADIANCES,
         default="CONVOLUTION",
         update=_tag_redraw,
     )
+
+
+class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     # --- exposure and tone mapping ---------------------------------------------------------
     exposure_mode: EnumProperty(
         name="Exposure",
@@ -329,18 +346,70 @@ class HDRIBL_MaterialSettings(bpy.types.PropertyGroup):
     )
 
 
-classes = (HDRIBL_SceneSettings, HDRIBL_MaterialSettings)
+# --- files saved before the probe settings moved to the World --------------------------------
+PROBE_SETTINGS = tuple(HDRIBL_WorldSettings.__annotations__)
+
+
+# enum items by setting: an old file stores an enum as its item's index
+_ENUM_ITEMS = {"storage": STORAGES, "probe_layout": PROBE_LAYOUTS, "irradiance": IRRADIANCES}
+
+
+def _stored_value(name: str, raw):
+    """A value as an old file stored it -> what setattr takes."""
+    items = _ENUM_ITEMS.get(name)
+    return items[raw][0] if items is not None and isinstance(raw, int) else raw
+
+
+def migrate_probe_settings(scenes) -> list[str]:
+    """Copy the probe settings an old file keeps in ``scene.hdribl`` to ``scene.world.hdribl``
+    (a World named after the scene is made for a scene without one), then delete them from the
+    scene, so this runs once per file. Scenes sharing a World: the first one's values win.
+    Returns the names of the scenes migrated."""
+    done, seen = [], set()
+    for scene in scenes:
+        old = scene.hdribl
+        stored = [name for name in PROBE_SETTINGS if name in old.keys()]
+        if not stored:
+            continue
+        if scene.world is None:
+            scene.world = bpy.data.worlds.new(scene.name)
+        world = scene.world
+        first = world.name not in seen
+        seen.add(world.name)
+        for name in stored:
+            if first:
+                setattr(world.hdribl, name, _stored_value(name, old[name]))
+            del old[name]
+        done.append(scene.name)
+    return done
+
+
+@persistent
+def _load_post(*_args) -> None:
+    from . import frames
+
+    frames.forget()  # statistics belong to the scenes of the file that was open
+    for name in migrate_probe_settings(bpy.data.scenes):
+        print(f"HDR IBL: scene {name!r}: probe settings moved to its World (world.hdribl)")
+
+
+classes = (HDRIBL_WorldSettings, HDRIBL_SceneSettings, HDRIBL_MaterialSettings)
 
 
 def register():
     for c in classes:
         bpy.utils.register_class(c)
+    bpy.types.World.hdribl = PointerProperty(type=HDRIBL_WorldSettings)
     bpy.types.Scene.hdribl = PointerProperty(type=HDRIBL_SceneSettings)
     bpy.types.Material.hdribl = PointerProperty(type=HDRIBL_MaterialSettings)
+    bpy.app.handlers.load_post.append(_load_post)
 
 
 def unregister():
+    if _load_post in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(_load_post)
     del bpy.types.Material.hdribl
     del bpy.types.Scene.hdribl
+    del bpy.types.World.hdribl
     for c in reversed(classes):
         bpy.utils.unregister_class(c)

@@ -101,13 +101,18 @@ def world_environment(scene) -> WorldEnvironment | None:
 
 
 def probe_request(scene) -> ProbeRequest:
-    """Which probe the scene asks for: ``scene.hdribl.probe``, else the World's Environment
-    Texture (its projection and Mapping rotation included), else the shipped default."""
-    s = scene.hdribl
+    """Which probe the scene asks for, from its World (``world.hdribl``): the probe file if one
+    is set, else the World's Environment Texture (its projection and Mapping rotation
+    included), else the shipped default. A scene without a World gets the shipped default
+    probe with the default settings (ProbeRequest's)."""
+    world = scene.world
+    if world is None:
+        return ProbeRequest(path=os.path.normpath(default_probe_path()))
+    s = world.hdribl
     rotation = float(s.probe_rotation)
     layout = s.probe_layout
     if s.probe:
-        path = bpy.path.abspath(s.probe)
+        path = bpy.path.abspath(s.probe, library=world.library)
     else:
         env = world_environment(scene)
         if env is not None:

@@ -127,9 +127,11 @@ def run(args) -> int:
 
         demo_scenes.build_demo(args.scene)
     scene = bpy.context.scene
-    s = scene.hdribl
+    s = scene.hdribl  # exposure and effects; the probe settings live on the World
+    if (args.probe or args.storage or args.cube_size) and scene.world is None:
+        scene.world = bpy.data.worlds.new("World")
     if args.probe:
-        s.probe = resolve_probe(args.probe)
+        scene.world.hdribl.probe = resolve_probe(args.probe)
     if args.exposure is not None:
         s.exposure_mode, s.exposure = "MANUAL", args.exposure
     if args.exposure_mode:
@@ -137,9 +139,9 @@ def run(args) -> int:
     if args.tonemap:
         s.tonemap = args.tonemap
     if args.storage:
-        s.storage = args.storage
+        scene.world.hdribl.storage = args.storage
     if args.cube_size:
-        s.cube_size = args.cube_size
+        scene.world.hdribl.cube_size = args.cube_size
     if args.no_bloom:
         s.use_bloom = False
     if args.vignette:

@@ -18,7 +18,8 @@ def _snapshot():
     # the tests' own GPU-context engine (hdribl_addon/headless.py) is not part of register()
     types = {name for name in dir(bpy.types)
              if "hdribl" in name.lower() and name != "HDRIBL_GPUContextEngine"}
-    props = {(t, p) for t in ("Scene", "Material") for p in ("hdribl",) if hasattr(getattr(bpy.types, t), p)}
+    props = {(t, p) for t in ("World", "Scene", "Material") for p in ("hdribl",) if hasattr(getattr(bpy.types, t), p)}
+    props |= {("load_post", h.__name__) for h in bpy.app.handlers.load_post if h.__module__.startswith("hdribl_addon")}
     compat = {p.__name__ for p in bpy.types.Panel.__subclasses__()
               if "HDRIBL" in getattr(p, "COMPAT_ENGINES", ()) and not p.__module__.startswith("hdribl_addon")}
     return types, props, compat
@@ -77,3 +78,30 @@ sys.exit(0 if ok and "HDRIBL" in engines else 3)
     r = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "ENABLED True True True" in r.stdout
+
+
+def test_old_files_get_their_probe_settings_on_the_world(addon, tmp_path):
+    """A file saved when the probe settings lived on the scene (scene.hdribl.probe, storage,
+    ...; enums stored as item indices): opening it moves them to the scene's World, made if
+    the scene has none, once; exposure settings stay on the scene."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    old = scene.hdribl
+    old["probe"], old["storage"], old["cube_size"], old["irradiance"] = "/probes/old.exr", 1, 256, 1
+    old["probe_rotation"] = 0.5
+    scene.hdribl.exposure = 1.5
+    assert scene.world is None
+    path = str(tmp_path / "old.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)  # load_post migrates
+    scene = bpy.context.scene
+    w = scene.world.hdribl
+    assert (w.probe, w.storage, w.cube_size, w.irradiance) == ("/probes/old.exr", "RGBE16", 256, "SH9")
+    assert w.probe_rotation == pytest.approx(0.5) and w.probe_layout == "AUTO"
+    assert not set(scene.hdribl.keys()) & {"probe", "storage", "cube_size", "irradiance", "probe_rotation"}
+    assert scene.hdribl.exposure == pytest.approx(1.5)
+    w.cube_size = 512  # once: opening again (the file now has no scene-level probe values) keeps it
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    assert bpy.context.scene.world.hdribl.cube_size == 512
+    bpy.ops.wm.read_factory_settings(use_empty=True)

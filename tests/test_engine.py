@@ -49,7 +49,7 @@ def _scene(hdri, mirror_sphere=True, rotation_z=0.0):
     s = scene.hdribl
     s.exposure_mode, s.exposure, s.tonemap = "MANUAL", 0.0, "NONE"
     s.use_bloom = s.use_vignette = False
-    s.cube_size = 1024
+    world.hdribl.cube_size = 1024
     return scene
 
 
@@ -95,14 +95,14 @@ def test_missing_probe_reports_error_and_writes_nothing(addon, bundled_hdris, tm
     from hdribl_addon import frames
 
     scene = _scene(bundled_hdris[0])
-    scene.hdribl.probe = str(tmp_path / "nope.exr")
+    scene.world.hdribl.probe = str(tmp_path / "nope.exr")
     before = frames.of_scene(scene)
     with pytest.raises(RuntimeError, match="probe file not found"):
         bpy.ops.render.render()  # the engine's report({'ERROR'}) reaches the caller
     assert frames.of_scene(scene) is before  # no frame published
     bad = tmp_path / "bad.hdr"
     bad.write_bytes(b"#?RADIANCE\nthis is not an image")
-    scene.hdribl.probe = str(bad)
+    scene.world.hdribl.probe = str(bad)
     with pytest.raises(RuntimeError, match="HDR IBL"):
         bpy.ops.render.render()
     assert frames.of_scene(scene) is before
@@ -116,7 +116,7 @@ def test_tiny_frames_are_finite_with_every_effect(addon, bundled_hdris, size):
     scene.render.resolution_percentage = 25
     s = scene.hdribl
     s.exposure_mode, s.tonemap, s.use_bloom, s.use_vignette = "AUTO", "REINHARD_RGB", True, True
-    s.cube_size = 64
+    scene.world.hdribl.cube_size = 64
     res = _render(scene)
     assert res.display.shape == (size[1], size[0], 4)
     assert np.isfinite(res.display).all() and np.isfinite(res.hdr).all()
@@ -138,12 +138,12 @@ def test_world_environment_mapping_projection_and_packed_image(addon, bundled_hd
     env = next(n for n in nt.nodes if n.type == "TEX_ENVIRONMENT")
     env.projection = "MIRROR_BALL"
     assert bridge.probe_request(scene).layout == "MIRROR_BALL"
-    scene.hdribl.probe_rotation = 0.2  # the engine's own rotation adds to the World's
+    scene.world.hdribl.probe_rotation = 0.2  # the engine's own rotation adds to the World's
     assert bridge.probe_request(scene).rotation == pytest.approx(-0.5)
     env.image.pack()
     packed = bridge.probe_request(scene).path
     assert packed != os.path.normpath(hdri) and open(packed, "rb").read() == open(hdri, "rb").read()
-    scene.hdribl.probe = hdri  # an explicit probe wins over the World
+    scene.world.hdribl.probe = hdri  # an explicit probe wins over the Environment Texture
     assert bridge.probe_request(scene).layout == "AUTO"
 
 
@@ -155,7 +155,7 @@ def test_animation_adapts_in_scene_time(addon, bundled_hdris, tmp_path):
     scene = _scene([p for p in bundled_hdris if "sunset" in p][0], mirror_sphere=False)
     s = scene.hdribl
     s.exposure_mode, s.tonemap, s.use_bloom = "AUTO", "REINHARD_RGB", False
-    s.cube_size = 128
+    scene.world.hdribl.cube_size = 128
     cam = scene.camera
     # frames 1-2 look at the dark ground, frames 3-8 at the bright sky
     for f, pitch in ((1, 0.2), (2, 0.2), (3, math.pi * 0.9), (8, math.pi * 0.9)):

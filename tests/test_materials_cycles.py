@@ -32,21 +32,9 @@ LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 def _hdribl_render(scene, irradiance="SH9"):
     """The HDRIBL HDR pass of ``scene`` through bpy.ops.render.render, with the probe's
-    irradiance method ``irradiance`` (scene.hdribl.irradiance once that property exists;
-    until then the bridge's ProbeRequest is patched for this one render)."""
-    import dataclasses
-
-    from hdribl_addon import scene as bridge
-
-    if hasattr(scene.hdribl, "irradiance"):
-        scene.hdribl.irradiance = irradiance
-        return _hdribl_render_plain(scene)
-    original = bridge.probe_request
-    bridge.probe_request = lambda sc: dataclasses.replace(original(sc), irradiance=irradiance)
-    try:
-        return _hdribl_render_plain(scene)
-    finally:
-        bridge.probe_request = original
+    irradiance method ``irradiance`` (world.hdribl.irradiance)."""
+    scene.world.hdribl.irradiance = irradiance
+    return _hdribl_render_plain(scene)
 
 
 def _hdribl_render_plain(scene):
@@ -58,7 +46,7 @@ def _hdribl_render_plain(scene):
     s = scene.hdribl
     s.exposure_mode, s.exposure, s.tonemap = "MANUAL", 0.0, "NONE"
     s.use_bloom = s.use_vignette = False
-    s.storage, s.cube_size = "FP32", 1024
+    scene.world.hdribl.storage, scene.world.hdribl.cube_size = "FP32", 1024
     frames.capture_images(True)
     before = frames.of_scene(scene)
     try:

@@ -25,11 +25,13 @@ def _base(hdri):
     scene.render.engine = "HDRIBL"
     scene.render.resolution_x, scene.render.resolution_y = W, H
     scene.render.resolution_percentage = 100
+    scene.world = bpy.data.worlds.new("World")
+    scene.world.hdribl.probe = hdri
+    # the latlong -> cube -> pixel resampling then stays < 0.1 % (test_slice_gpu)
+    scene.world.hdribl.cube_size = 1024
     s = scene.hdribl
-    s.probe = hdri
     s.exposure_mode, s.exposure, s.tonemap = "MANUAL", 0.0, "NONE"
     s.use_bloom = s.use_vignette = False
-    s.cube_size = 1024  # the latlong -> cube -> pixel resampling then stays < 0.1 % (test_slice_gpu)
     return scene
 
 

@@ -27,6 +27,10 @@ class Layout:
     def column(self, **kw):
         return self
 
+    def template_ID(self, owner, name, **kw):
+        assert name in owner.bl_rna.properties, name
+        self.log.append("template:" + name)
+
     row = box = column
 
 
@@ -50,8 +54,9 @@ def rendered(addon, bundled_hdris):
     scene.render.engine = "HDRIBL"
     scene.render.resolution_x, scene.render.resolution_y = 64, 40
     scene.render.resolution_percentage = 100
-    scene.hdribl.probe = [p for p in bundled_hdris if "forest" in p][0]
-    scene.hdribl.cube_size = 64
+    scene.world = bpy.data.worlds.new("World")
+    scene.world.hdribl.probe = [p for p in bundled_hdris if "forest" in p][0]
+    scene.world.hdribl.cube_size = 64
     bpy.ops.render.render()
     return scene, frames.of_scene(scene).last
 
@@ -62,7 +67,7 @@ def _draw_all(scene, drawn):
     mat = bpy.data.materials.new("ui_test")
     for brdf in ("MIRROR", "GLASS", "DIFFUSE", "PORCELAIN"):
         mat.hdribl.brdf = brdf
-        ctx = SimpleNamespace(scene=scene, material=mat, engine="HDRIBL")
+        ctx = SimpleNamespace(scene=scene, world=scene.world, material=mat, engine="HDRIBL")
         for panel in ui.classes:
             assert panel.poll(ctx)
             fake = SimpleNamespace(layout=Layout(drawn), toggle=getattr(panel, "toggle", ""),
@@ -106,3 +111,21 @@ def test_probe_panel_shows_the_real_probe_info(rendered):
 def RENDER_poll_other_engine(ui):
     ctx = SimpleNamespace(scene=bpy.context.scene, material=None, engine="CYCLES")
     return any(p.poll(ctx) for p in ui.classes)
+
+
+def test_probe_panel_without_world_offers_one(rendered):
+    """A scene without a World renders with the shipped default probe; the panel says so and
+    offers to add a World."""
+    from hdribl_addon import scene as bridge
+    from hdribl_addon import ui
+
+    scene, _last = rendered
+    world, scene.world = scene.world, None
+    try:
+        assert bridge.probe_request(scene).path == bridge.default_probe_path()
+        drawn = []
+        ctx = SimpleNamespace(scene=scene, world=None, engine="HDRIBL")
+        ui.WORLD_PT_hdribl_probe.draw(SimpleNamespace(layout=Layout(drawn)), ctx)
+        assert drawn == ["label:No World: lit by the shipped default probe", "template:world"]
+    finally:
+        scene.world = world

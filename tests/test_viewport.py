@@ -22,11 +22,12 @@ def _scene(hdri):
     scene.render.engine = "HDRIBL"
     scene.render.resolution_x, scene.render.resolution_y = 96, 64
     scene.render.resolution_percentage = 100
+    scene.world = bpy.data.worlds.new("World")
+    scene.world.hdribl.probe = hdri
+    scene.world.hdribl.cube_size = 128
     s = scene.hdribl
-    s.probe = hdri
     s.exposure_mode, s.exposure, s.tonemap = "MANUAL", 0.5, "REINHARD_RGB"
     s.use_bloom = s.use_vignette = False
-    s.cube_size = 128
     return scene
 
 

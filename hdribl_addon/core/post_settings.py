@@ -1,7 +1,7 @@
 """Settings of the HDR post chain (exposure, adaptation, bloom, vignette, tone mapping) as plain data.
 
-Field names match the properties of ``scene.hdribl``: ``scene.py`` copies every field whose
-name exists there. The dataclass is frozen (hashable): GPU passes pick shader variants from it.
+Field names match the properties of ``scene.hdribl``: ``scene.py`` reads each field from the
+property of the same name (tests/test_hdr_settings.py checks names and defaults). The dataclass is frozen (hashable): GPU passes pick shader variants from it.
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Panels of the HDR IBL engine: Render properties (probe, exposure, effects) and Material
-properties (BRDF). Blender's generic panels (output, format, colour management, material
+"""Panels of the HDR IBL engine: World properties (light probe), Render properties (exposure,
+effects) and Material properties (BRDF). Blender's generic panels (output, format, colour management, material
 slots, world surface) are opened to the engine through their COMPAT_ENGINES."""
 from __future__ import annotations
 
@@ -38,15 +38,21 @@ class HDRIBLPanel:
         return context.engine in cls.COMPAT_ENGINES
 
 
-class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
+class WORLD_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
+    """The World's light probe (world.hdribl) and what the last frame of the scene made of it."""
+
     bl_label = "Light Probe"
-    bl_context = "render"
+    bl_context = "world"
 
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
-        s = context.scene.hdribl
+        if context.world is None:
+            layout.label(text="No World: lit by the shipped default probe", icon="INFO")
+            layout.template_ID(context.scene, "world", new="world.new")
+            return
+        s = context.world.hdribl
         layout.prop(s, "probe")
         if not s.probe:
             layout.label(text="Empty: the World's Environment Texture, else the default probe", icon="INFO")
@@ -178,7 +184,7 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
             _props(layout, m, ("ior", "use_exact_fresnel"))
 
 
-classes = (RENDER_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
+classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
            RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
 
 
