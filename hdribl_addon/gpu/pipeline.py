@@ -203,44 +203,43 @@ class Pipeline:
         return out
 
     # --- passes ---------------------------------------------------------------------------
-    def _scene_pass(self, frame: FrameData, draws: list, probe, fb, w: int, h: int) -> None:
+    def _scene_pass(self, frame: FrameData, draws: list, probe_defines: tuple, samplers: dict,
+                    fb, w: int, h: int) -> None:
+        """Background from the probe, then every draw with depth, into ``fb``. ``samplers``:
+        the probe's textures by whether a shader reads the irradiance (GPUProbe.samplers)."""
         import gpu
 
+        # what the shaders read, prepared on the CPU first
         cam = frame.camera
         viewproj = cam.projection @ cam.view
-        bg = sl.shader(replace(BACKGROUND, defines=BACKGROUND.defines + probe.defines))
-
-        def bind_bg(s):
-            probe.bind(s)
-            s.uniform_float("inv_viewproj", _gl_matrix(np.linalg.inv(viewproj)))
-            s.uniform_float("bg_alpha", 0.0 if frame.transparent_background else 1.0)
-
-        with fb.bind():
-            fb.clear(depth=1.0)  # no colour clear: the background pass writes every pixel
-        sl.draw_fullscreen(bg, fb, w, h, bind_bg)
-        if not draws:
-            return
         if cam.is_orthographic:  # parallel rays: pass the view direction, w = 0
             cam_pos = list(-cam.view[2, :3] / np.linalg.norm(cam.view[2, :3])) + [0.0]
         else:
             cam_pos = list(cam.position) + [1.0]
+        background = {"inv_viewproj": _gl_matrix(np.linalg.inv(viewproj)),
+                      "bg_alpha": 0.0 if frame.transparent_background else 1.0}
         vp = _gl_matrix(viewproj)
+        blocks = self._object_blocks(frame)
+        specs = [mesh_spec(mat, probe_defines) for _inst, _batch, mat in draws]
+        bg_spec = replace(BACKGROUND, defines=BACKGROUND.defines + probe_defines)
+        bg, *shaders = [sl.shader(spec) for spec in [bg_spec] + specs]  # compiled once per process
+
+        with fb.bind():
+            fb.clear(depth=1.0)  # no colour clear: the background pass writes every pixel
+        sl.draw_fullscreen(bg, fb, w, h, lambda s: sl.bind_inputs(s, samplers[False], background))
         with fb.bind():
             gpu.state.viewport_set(0, 0, w, h)
             gpu.state.depth_test_set("LESS_EQUAL")
             gpu.state.depth_mask_set(True)
             gpu.state.face_culling_set("NONE")
-            ubos = self._object_blocks(frame)
-            for inst, batch, mat in draws:
-                spec = mesh_spec(mat, probe.defines)
-                sh = sl.shader(spec)
-                sh.bind()
-                probe.bind(sh, irradiance=mat.brdf in NEEDS_IRRADIANCE)
-                sh.uniform_block("obj", ubos[id(inst)])
+            for (inst, batch, mat), spec, sh in zip(draws, specs, shaders):
                 values = {"viewproj": vp, "cam_pos": cam_pos, "color": list(mat.color) + [1.0],
                           "params": [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0]}
-                for _typ, name in spec.push:  # what this variant declares, each one read by it
-                    sh.uniform_float(name, values[name])
+                sh.bind()
+                sh.uniform_block("obj", blocks[id(inst)])
+                # the variant's samplers, then exactly the push constants it declares (and reads)
+                sl.bind_inputs(sh, samplers[mat.brdf in NEEDS_IRRADIANCE],
+                               {name: values[name] for _typ, name in spec.push})
                 batch.draw(sh)
             gpu.state.depth_test_set("NONE")
             gpu.state.depth_mask_set(False)
@@ -259,9 +258,10 @@ class Pipeline:
             probe = self.probes.get(frame.probe)
             if needs_irradiance:
                 probe.ensure_irradiance(frame.probe.irradiance)
+            samplers = {False: probe.samplers(), True: probe.samplers(True) if needs_irradiance else None}
         with clock("scene"):  # background, then meshes with depth -> HDR (RGBA32F)
             hdr, fb = self._targets(w, h)
-            self._scene_pass(frame, draws, probe, fb, w, h)
+            self._scene_pass(frame, draws, probe.defines, samplers, fb, w, h)
         with clock("post"):  # exposure, bloom, vignette, tone mapping -> display (gpu/post.py)
             display, post_stats = self.post.run(hdr, frame.post, frame.dt)
             self.display_texture = display

@@ -7,7 +7,7 @@
   one full-screen pass from the uploaded latitude-longitude image. Shaders read it through
   ``probe_radiance(d)`` (shaders/probe_sample.glsl), which decodes before filtering; a shader
   using it merges ``PROBE_SOURCES``, ``PROBE_SAMPLERS`` and ``probe_defines(storage)`` (or
-  ``probe.defines``) into its ShaderSpec and calls ``probe.bind(sh)``.
+  ``probe.defines``) into its ShaderSpec and binds ``probe.samplers()`` (shader_lib.bind_inputs).
 * ``irr`` (built only by :meth:`GPUProbe.ensure_irradiance`, i.e. when a visible material is
   diffuse): the report's convolution cube (m x 6m atlas, the default) or SH9 (9 x 1 texels),
   read through ``probe_irradiance(n)`` (shaders/probe_irradiance.glsl): merge
@@ -141,17 +141,17 @@ class GPUProbe:
         return self.irr
 
     # --- shaders --------------------------------------------------------------------------
-    def bind(self, sh, irradiance: bool = False) -> None:
-        """Bind the radiance cube to a shader built with PROBE_SAMPLERS and, with
+    def samplers(self, irradiance: bool = False) -> dict:
+        """The textures of a shader built with PROBE_SAMPLERS, by sampler name, and with
         ``irradiance`` (a shader that also has IRRADIANCE_SAMPLERS: its caller built the spec,
-        so it knows), the irradiance that :meth:`ensure_irradiance` built. Naming a sampler
-        a shader lacks is never done: GPUShader.uniform_sampler does not check the name and
-        binds slot -1, which can crash Blender."""
-        sh.uniform_sampler("env", self.cube)
-        if irradiance:
-            if self.irr is None:
-                raise RuntimeError("probe irradiance not built: call ensure_irradiance() first")
-            sh.uniform_sampler("irr", self.irr)
+        so it knows) the irradiance that :meth:`ensure_irradiance` built. Only samplers a
+        shader declares are ever bound: GPUShader.uniform_sampler does not check the name and
+        binds slot -1 for a missing one, which can crash Blender."""
+        if not irradiance:
+            return {"env": self.cube}
+        if self.irr is None:
+            raise RuntimeError("probe irradiance not built: call ensure_irradiance() first")
+        return {"env": self.cube, "irr": self.irr}
 
     @property
     def memory_bytes(self) -> int:
@@ -255,7 +255,7 @@ def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_
     sh = sl.shader(spec)
 
     def bind(s):
-        probe.bind(s, irradiance)
+        sl.bind_inputs(s, probe.samplers(irradiance))
         s.uniform_sampler("dirs", src)
         s.uniform_float("eval_scale", 1.0)  # after the samplers (shader_lib._check_bindable)
 

@@ -169,6 +169,16 @@ def draw_fullscreen(sh, framebuffer, width: int, height: int, bind=None) -> None
         fullscreen_batch(sh).draw(sh)
 
 
+def bind_inputs(sh, samplers: dict, floats: dict | None = None) -> None:
+    """Set the textures ``samplers`` (name -> GPUTexture), then the float push constants
+    ``floats`` (name -> value) of the bound shader ``sh``: samplers first, as Blender 5.1+
+    needs (:func:`_check_bindable`). An unknown push constant raises ValueError."""
+    for name, tex in samplers.items():
+        sh.uniform_sampler(name, tex)
+    for name, value in (floats or {}).items():
+        sh.uniform_float(name, value)
+
+
 def dispatch(sh, groups_x: int, groups_y: int = 1, groups_z: int = 1, bind=None) -> None:
     """Run a compute shader; ``bind(sh)`` sets samplers, images and push constants."""
     import gpu
