@@ -305,14 +305,6 @@ def eevee_baseline(ctx):
                 if last is not None else None)
 
 
-# --- runner -----------------------------------------------------------------------------------
-def _run_gpu(jobs):
-    """Run ``jobs()`` inside a GPU context (hdribl_addon/headless.py); returns its result."""
-    from hdribl_addon.headless import run_in_gpu_context
-
-    return run_in_gpu_context(jobs)
-
-
 # probe cases (cube storage formats, irradiance, caching) and sweeps of the user-facing quality
 # knobs (cube size, irradiance method, bloom taps/levels): importing them registers their cases
 import bench_probe  # noqa: E402, F401
@@ -356,15 +348,12 @@ def main(argv=None) -> int:
     results = run_cases(False)
     if any(CASES[n][1] for n in names):
         def gpu_cases():
-            from hdribl_addon.gpu import pipeline
-
             try:
                 return run_cases(True)
             finally:
                 ctx.release()
-                pipeline.release_all()  # inside the GPU context, before the process exits
 
-        results.update(_run_gpu(gpu_cases))
+        results.update(bench_lib.run_gpu(gpu_cases))
     results = {n: results[n] for n in names}
     for n, r in results.items():
         print(f"{n}: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.items()))

@@ -31,6 +31,21 @@ def case(name: str, gpu: bool = True, default: bool = True):
     return deco
 
 
+def run_gpu(jobs):
+    """``jobs()`` inside a GPU context (hdribl_addon/headless.py), returning its result; the
+    cached GPU objects are freed there too, before the process exits (docs/platform.md)."""
+    from hdribl_addon.gpu import pipeline
+    from hdribl_addon.headless import run_in_gpu_context
+
+    def run():
+        try:
+            return jobs()
+        finally:
+            pipeline.release_all()
+
+    return run_in_gpu_context(run)
+
+
 class Ctx:
     def __init__(self, width: int, height: int, repeat: int):
         self.width, self.height, self.repeat = width, height, repeat

@@ -22,7 +22,8 @@ for p in (ROOT, HERE):
     if p not in sys.path:
         sys.path.insert(0, p)
 
-import bench  # noqa: E402
+import bench  # noqa: E402  (its exposure_curves case)
+import bench_lib  # noqa: E402
 
 from hdribl_addon.core.exposure import seed_per_frame  # noqa: E402
 
@@ -72,8 +73,15 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="also write the curves here")
     ap.add_argument("--duration", type=float, default=5.0)
     a = ap.parse_args(argv)
-    ctx = bench.Ctx(1920, 1080, 1)
-    curves = bench._run_gpu(lambda: bench.exposure_curves(ctx, duration=a.duration))
+    ctx = bench_lib.Ctx(1920, 1080, 1)
+
+    def curves_then_release():
+        try:
+            return bench.exposure_curves(ctx, duration=a.duration)
+        finally:
+            ctx.release()
+
+    curves = bench_lib.run_gpu(curves_then_release)
     plot(curves, a.out)
     if a.json:
         with open(a.json, "w", encoding="utf-8") as f:
