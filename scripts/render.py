@@ -187,6 +187,8 @@ def run(args) -> int:
     if args.hdr_output:
         write_exr(os.path.abspath(args.hdr_output), last.hdr)
     if args.stats:
+        if last.irradiance_error is not None:  # the fp64 estimate, computed on demand (not in the frame)
+            last.stats["probe"]["irradiance"]["error"] = last.irradiance_error()
         with open(args.stats, "w", encoding="utf-8") as f:
             json.dump(last.stats, f, indent=2, default=float)
     ms = sum(last.stats.get("pass_ms", {}).values())
