@@ -6,6 +6,7 @@ viewport can skip re-extracting meshes that did not change (it counts extraction
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
 import os
 import tempfile
@@ -231,11 +232,18 @@ def _geometry_key(obj) -> str:
     return f"{obj.name}|{uid}"
 
 
+# Mesh versions are unique in the process, not per bridge: the final-render pipeline (and its
+# GPU batches, keyed by object name | session_uid) is shared by every engine instance, and
+# Blender makes a new engine for each render. With a count per bridge, the second render's
+# first extraction had version 0 again and reused the first render's batch, even when the mesh
+# had been edited in between (seen on 5.3 as a stale sphere from an earlier scene).
+_MESH_VERSIONS = itertools.count()
+
+
 class SceneBridge:
     """Extracts FrameData; remembers mesh keys so unchanged meshes are not re-read."""
 
     def __init__(self):
-        self._versions: dict[str, int] = {}
         self._dirty: set[str] | None = None  # None = everything is dirty
         self.extractions = 0
 
@@ -270,8 +278,7 @@ class SceneBridge:
                 if reuse is not None and self._dirty is not None and name not in self._dirty:
                     meshes[key] = reuse
                 else:
-                    version = self._versions.get(key, -1) + 1
-                    self._versions[key] = version
+                    version = next(_MESH_VERSIONS)
                     me = obj.to_mesh()
                     try:
                         meshes[key] = mesh_arrays(me, key, version)

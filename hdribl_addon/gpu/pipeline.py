@@ -11,6 +11,7 @@ Frame graph of one frame:
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -91,6 +92,7 @@ class _MeshBatches:
 
 _SHARED_PROBES = []
 _SHARED_PIPELINES: dict = {}
+_LIVE_PIPELINES: "weakref.WeakSet[Pipeline]" = weakref.WeakSet()  # viewport sessions' too
 
 
 def shared_probe_cache() -> probe_gpu.ProbeCache:
@@ -112,11 +114,15 @@ def shared_pipeline(name: str) -> "Pipeline":
 
 
 def release_all() -> None:
-    """Free every cached GPU object (pipelines, probes, shaders, batches). Call it inside a GPU
-    context (e.g. hdribl_addon.headless.run_in_gpu_context) before a script exits, so Blender
-    does not report them as leaked."""
+    """Free every cached GPU object (pipelines, viewport sessions' included, probes, shaders,
+    batches). ``hdribl_addon.unregister`` calls it, also at process exit (hdribl_addon's atexit
+    handler), so no GPU object outlives Blender's GPU backend."""
     import gc
 
+    for p in list(_LIVE_PIPELINES):
+        p.release()
+    for cache in _SHARED_PROBES:
+        cache.clear()
     _SHARED_PIPELINES.clear()
     _SHARED_PROBES.clear()
     sl.release_caches()
@@ -132,6 +138,17 @@ class Pipeline:
         self._size = None
         self._hdr = self._depth = self._fb = None
         self.mesh_uploads = 0
+        _LIVE_PIPELINES.add(self)
+
+    def release(self) -> None:
+        """Drop every GPU object of this pipeline (release_all); the next frame rebuilds them
+        (the adaptation state of its post chain starts again)."""
+        self.display_texture = None
+        self.post = PostChain()
+        self._meshes.clear()
+        self._size = None
+        self._hdr = self._depth = self._fb = None
+        self.probes.clear()
 
     # --- resources ------------------------------------------------------------------------
     def _targets(self, w: int, h: int):

@@ -225,6 +225,10 @@ class ProbeCache:
             self._items.pop(next(iter(self._items)))
         return hit
 
+    def clear(self) -> None:
+        """Drop every built probe (their GPU textures); pipeline.release_all."""
+        self._items.clear()
+
 
 def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_filter: bool = False) -> np.ndarray:
     """``probe_radiance(d)`` (or ``probe_irradiance(d)``) on the GPU at directions (..., 3):
