@@ -1,30 +1,29 @@
-# hdribl: `make demo` renders the demo scene, `make test` runs the test suite.
-# Each creates .venv (Python 3.11 + bpy 5.0.1 from requirements.txt) on first use.
-PYTHON ?= python3.11
-VENV := .venv
-PY := $(VENV)/bin/python
+# hdribl: `make demo` renders the demo scene, `make test` runs the test suite on every
+# supported Blender (4.5 LTS, 5.0, 5.3). scripts/blender_env.py creates one venv per version
+# (.venv-<version>, from requirements/blender-<version>.txt) on first use.
+PYTHON ?= python3
+# the Blender the demo, the benchmark and the extension build use (4.5, 5.0 or 5.3)
+BLENDER ?= 5.0
+ENV := $(PYTHON) scripts/blender_env.py
 
-.PHONY: demo test bench extension clean
+.PHONY: demo test test-4.5 test-5.0 test-5.3 bench extension clean
 
-$(PY): requirements.txt
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -r requirements.txt
-	touch $(PY)
-
-demo: $(PY)
-	$(PY) scripts/render.py --scene default --probe courtyard --resolution 1280 720 \
+demo:
+	$(ENV) run $(BLENDER) scripts/render.py --scene default --probe courtyard --resolution 1280 720 \
 		--output out/demo.png --hdr-output out/demo_hdr.exr --stats out/demo_stats.json
 
-test: $(PY)
-	$(PY) -m pytest -q
+test:
+	$(ENV) test
 
-bench: $(PY)
-	$(PY) scripts/bench.py --json out/bench.json
+test-4.5 test-5.0 test-5.3:
+	$(ENV) test --versions $(subst test-,,$@)
 
-extension: $(PY)
+bench:
+	$(ENV) run $(BLENDER) scripts/bench.py --json out/bench.json
+
+extension:
 	mkdir -p dist
-	$(PY) $$($(PY) -c "import bpy; print(bpy.utils.system_resource('SCRIPTS'))")/addons_core/bl_pkg/cli/blender_ext.py \
+	PY=$$($(ENV) python $(BLENDER)) && $$PY $$($$PY -c "import bpy; print(bpy.utils.system_resource('SCRIPTS'))")/addons_core/bl_pkg/cli/blender_ext.py \
 		build --source-dir . --output-dir dist
 
 clean:
