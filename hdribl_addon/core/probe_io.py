@@ -109,8 +109,23 @@ def sanitize(rgb: np.ndarray, counts: dict | None = None, inplace: bool = False)
     return rgb, count
 
 
+def _open_config(OIIO):
+    """Hints for ImageInput.open: rows top-first in every format. PFM stores its rows
+    bottom-up (the format's definition) and OpenImageIO 3.0 returns them in file order unless
+    ``pnm:pfmflip`` is set (measured: without it a PFM reads upside down, its sky row 0.56
+    where the same data as EXR reads 0.94)."""
+    cfg = OIIO.ImageSpec()
+    cfg.attribute("pnm:pfmflip", 1)
+    return cfg
+
+
 class _Reader:
-    """An open image: its spec, and reading all of it or a strip of scanlines."""
+    """An open image: its spec, and reading all of it or a strip of scanlines, rows top-first.
+
+    Orientation: files whose ``Orientation`` metadata (EXIF/TIFF convention, 1-8; Radiance
+    .hdr files with a ``+Y`` or ``-X`` resolution line report it too) is not 1 (top-left) are
+    read whole and reoriented by OpenImageIO (ImageBufAlgo.reorient) when opened, so every
+    layout sees the image as displayed; ``width`` / ``height`` are then the displayed ones."""
 
     def __init__(self, path: str):
         if not path or not os.path.isfile(path):
@@ -118,7 +133,8 @@ class _Reader:
         OIIO = oiio()
         self.OIIO = OIIO
         self.path = path
-        self.inp = OIIO.ImageInput.open(path)
+        self._full = None
+        self.inp = OIIO.ImageInput.open(path, _open_config(OIIO))
         if self.inp is None:
             raise ProbeError(f"cannot read probe {_name(path)!r}: {_first_line(OIIO.geterror(), 'not an image')}")
         spec = self.inp.spec()
@@ -126,11 +142,30 @@ class _Reader:
         if self.width < 1 or self.height < 1 or self.nch < 1:
             self.close()
             raise ProbeError(f"cannot read probe {_name(path)!r}: empty image")
+        self.orientation = int(spec.get_int_attribute("Orientation", 1))
+        if self.orientation != 1:
+            try:
+                self._full = self._reoriented()
+            except ProbeError:
+                self.close()
+                raise
+            self.height, self.width = self._full.shape[:2]
         self.channels = _rgb_channels(spec)
         base = spec.format.basetype
         self.ldr = base not in (OIIO.BASETYPE.HALF, OIIO.BASETYPE.FLOAT, OIIO.BASETYPE.DOUBLE)
         cs = str(spec.getattribute("oiio:ColorSpace") or "").lower()
         self.srgb = self.ldr and ("lin" not in cs)
+
+    def _reoriented(self) -> np.ndarray:
+        OIIO = self.OIIO
+        buf = OIIO.ImageBuf(self.path, 0, 0, _open_config(OIIO))
+        out = OIIO.ImageBufAlgo.reorient(buf)
+        px = out.get_pixels(OIIO.FLOAT) if not out.has_error else None
+        if px is None or getattr(px, "size", 0) == 0:
+            msg = _first_line(out.geterror() or buf.geterror(), "no pixels")
+            raise ProbeError(f"cannot read probe {_name(self.path)!r} (orientation {self.orientation}): {msg}")
+        s = out.spec()
+        return np.asarray(px, np.float32).reshape(s.height, s.width, s.nchannels)
 
     def close(self):
         if self.inp is not None:
@@ -144,12 +179,16 @@ class _Reader:
         return px
 
     def rows(self, y0: int, y1: int) -> np.ndarray:
+        if self._full is not None:
+            return self._rgb(self._full[y0:y1])
         px = self.inp.read_scanlines(0, 0, y0, y1, 0, 0, self.nch, self.OIIO.FLOAT)
         px = self._check(px, f"rows {y0}-{y1}")
         px = np.asarray(px, np.float32).reshape(y1 - y0, self.width, self.nch)
         return self._rgb(px)
 
     def all(self) -> np.ndarray:
+        if self._full is not None:
+            return self._rgb(self._full)
         px = self._check(self.inp.read_image(0, 0, 0, self.nch, self.OIIO.FLOAT), "pixels")
         return self._rgb(np.asarray(px, np.float32).reshape(self.height, self.width, self.nch))
 

@@ -19,7 +19,9 @@ endian), the JSON (which lists the arrays), then each array as a raw ``.npy`` re
 takes ~2-3 ms and reading it ~2 ms, against ~9 ms / ~8 ms for the ``np.savez`` zip it
 replaces and ~16 ms to decode and sanitise the 171 KB DWAB EXR again, so the entry pays on
 every warm load. Entries are written atomically (temporary file + rename); an unreadable one
-is recomputed and replaced.
+(wrong magic, a length field or array header that points past the end of the file,
+truncation, bad JSON, arrays of the wrong shape or with NaN) is recomputed and replaced,
+never trusted to size an allocation.
 
 ``STATS`` counts decodes (files actually read), disk hits and irradiance computations, for
 tests and the benchmark; ``TIMES`` holds the stages of the latest :func:`load` /
@@ -61,9 +63,11 @@ def cache_dir() -> str | None:
 
 
 def file_hash(path: str) -> str:
-    """Content hash of a file (see the module docstring), remembered per (path, size, mtime)."""
+    """Content hash of a file (see the module docstring), remembered per (path, size, mtime,
+    ctime, inode): a file rewritten in place or replaced by a rename gets a new stat and is
+    hashed again."""
     st = os.stat(path)
-    memo_key = (os.path.abspath(path), st.st_size, st.st_mtime_ns)
+    memo_key = (os.path.abspath(path), st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino)
     hit = _hash_memo.get(memo_key)
     if hit is None:
         h = hashlib.sha256()
@@ -80,6 +84,13 @@ def file_hash(path: str) -> str:
                     h.update(f.read(block))
         hit = _hash_memo[memo_key] = h.hexdigest()
     return hit
+
+
+def content_hash(path: str, layout: str = "AUTO") -> str | None:
+    """The content hash of a probe (all six files of a FACES probe), or None if unreadable.
+    Cheap when unchanged (one stat per file): the in-memory probe cache (gpu/probe_gpu.py
+    ProbeCache) checks it on every frame, so a probe rewritten on disk is read again."""
+    return _content_hash(path, layout)
 
 
 def _content_hash(path: str, layout: str) -> str | None:
@@ -99,21 +110,77 @@ def _entry(key: str) -> str | None:
     return None if d is None else os.path.join(d, key[:2], key + ".hdc")
 
 
+_CORRUPT = (OSError, ValueError, KeyError, TypeError, AttributeError, IndexError, EOFError, struct.error,
+            UnicodeDecodeError, MemoryError, OverflowError)
+
+
+def _read_npy(f, end: int) -> np.ndarray:
+    """One raw .npy record at the file position, checked against the ``end`` of the file
+    before anything is allocated: a garbage shape in a corrupt entry is a ValueError, not a
+    huge allocation (numpy's read_array would allocate the shape first)."""
+    fmt = np.lib.format
+    version = fmt.read_magic(f)
+    if version == (1, 0):
+        shape, fortran, dtype = fmt.read_array_header_1_0(f)
+    elif version == (2, 0):
+        shape, fortran, dtype = fmt.read_array_header_2_0(f)
+    else:
+        raise ValueError(f"unsupported .npy version {version}")
+    if dtype.hasobject or fortran or any(int(n) < 0 for n in shape):
+        raise ValueError("unexpected array header")
+    count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+    nbytes = count * dtype.itemsize
+    if nbytes > end - f.tell():
+        raise ValueError("array larger than the entry")
+    arr = np.empty(shape, dtype=dtype)
+    if nbytes and f.readinto(memoryview(arr.reshape(-1)).cast("B")) != nbytes:
+        raise ValueError("truncated array")
+    return arr
+
+
 def _read(key: str) -> dict | None:
+    """An entry's arrays and metadata, or None when it is missing or corrupt in any way
+    (wrong magic, a length field past the end of the file, a truncated or garbage array
+    header, bad JSON): the caller then recomputes it and replaces the entry."""
     p = _entry(key)
     if p is None or not os.path.isfile(p):
         return None
     try:
         with open(p, "rb") as f:
+            end = os.fstat(f.fileno()).st_size
             if f.read(len(MAGIC)) != MAGIC:
                 return None
             (n,) = struct.unpack("<Q", f.read(8))
+            if n > end - f.tell():
+                raise ValueError("metadata length past the end of the entry")
             meta = json.loads(f.read(n).decode("utf-8"))
-            out = {name: np.lib.format.read_array(f, allow_pickle=False) for name in meta.pop("_arrays")}
+            if not isinstance(meta, dict) or not isinstance(meta.get("_arrays"), list):
+                raise ValueError("bad metadata")
+            out = {str(name): _read_npy(f, end) for name in meta.pop("_arrays")}
         out["meta"] = meta
         return out
-    except (OSError, ValueError, KeyError, TypeError, EOFError, struct.error, UnicodeDecodeError):
-        return None  # json.JSONDecodeError is a ValueError
+    except _CORRUPT:  # json.JSONDecodeError is a ValueError
+        return None
+
+
+def _valid_probe_entry(hit: dict) -> bool:
+    """A disk hit holds a usable latlong: (h, w, 3) float32, finite, >= 0, with its metadata."""
+    px, m = hit.get("pixels"), hit.get("meta", {})
+    if not isinstance(px, np.ndarray) or px.ndim != 3 or px.shape[2] != 3 or px.dtype != np.float32 or px.size == 0:
+        return False
+    if not all(k in m for k in ("layout", "source_size", "sanitized", "warnings", "bad", "stats")):
+        return False
+    return bool(px.min() >= 0.0 and px.max() < np.inf)  # False for NaN
+
+
+def _valid_irradiance_entry(hit: dict, method: str) -> bool:
+    if method == "SH9":
+        a = hit.get("coeffs")
+        ok = isinstance(a, np.ndarray) and a.shape == (9, 3)
+    else:
+        a = hit.get("cube")
+        ok = isinstance(a, np.ndarray) and a.ndim == 4 and a.shape[0] == 6 and a.shape[3] == 3 and a.size > 0
+    return ok and a.dtype.kind == "f" and bool(np.isfinite(a).all()) and "error" in hit.get("meta", {})
 
 
 def _write(key: str, arrays: dict, meta: dict) -> None:
@@ -151,13 +218,18 @@ def load(path: str, layout: str = "AUTO", cube_size: int | None = None) -> tuple
         t = time.perf_counter()
         hit = _read(key)
         TIMES["read_ms"] = _ms(t)
-        if hit is not None and "pixels" in hit:
+        if hit is not None and _valid_probe_entry(hit):
             m = hit["meta"]
-            STATS["disk_hits"] += 1
-            img = ProbeImage(pixels=np.ascontiguousarray(hit["pixels"], np.float32), path=os.path.abspath(path),
-                             layout=m["layout"], source_size=tuple(m["source_size"]), sanitized=m["sanitized"],
-                             warnings=list(m["warnings"]), bad=dict(m["bad"]), stats=dict(m["stats"]), key=key)
-            return img, False
+            try:
+                img = ProbeImage(pixels=np.ascontiguousarray(hit["pixels"], np.float32), path=os.path.abspath(path),
+                                 layout=str(m["layout"]), source_size=tuple(int(x) for x in m["source_size"]),
+                                 sanitized=int(m["sanitized"]), warnings=[str(w) for w in m["warnings"]],
+                                 bad=dict(m["bad"]), stats=dict(m["stats"]), key=key)
+            except _CORRUPT:
+                img = None  # metadata of the wrong shape: rebuilt below
+            if img is not None:
+                STATS["disk_hits"] += 1
+                return img, False
     t = time.perf_counter()
     img = load_probe(path, layout, cube_size)
     TIMES["decode_ms"] = _ms(t)
@@ -184,7 +256,7 @@ def irradiance(image: ProbeImage, method: str, rotation: float = 0.0) -> dict:
     if image.key:
         key = hashlib.sha256(f"irr:{VERSION}:{image.key}:{method}:{float(rotation)!r}".encode()).hexdigest()
         hit = _read(key)
-        if hit is not None:
+        if hit is not None and _valid_irradiance_entry(hit, method):
             STATS["irradiance_hits"] += 1
             out = {k: v for k, v in hit.items() if k != "meta"}
             out.update(hit["meta"])

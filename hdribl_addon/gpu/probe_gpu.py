@@ -204,7 +204,7 @@ class GPUProbe:
 
 
 class ProbeCache:
-    """Built probes by request; ``conversions`` counts the cubes actually built on the GPU,
+    """Built probes by request and file content; ``conversions`` counts the cubes actually built on the GPU,
     ``decodes`` the probe files actually decoded (not found in the disk cache either)."""
 
     def __init__(self, capacity: int = 4):
@@ -214,11 +214,17 @@ class ProbeCache:
         self.decodes = 0
 
     def get(self, request: ProbeRequest) -> GPUProbe:
+        """The built probe of ``request``, rebuilt when the file's content changed since it was
+        built (keyed on the request and the content hash, core/probe_store.py content_hash)."""
         hit = self._items.pop(request, None)
+        digest = probe_store.content_hash(request.path, request.layout)
+        if hit is not None and getattr(hit, "content_digest", digest) != digest:
+            hit = None  # the file was rewritten (or removed) since: read it again
         if hit is None:
             image, decoded = probe_store.load(request.path, request.layout, int(request.cube_size))
             self.decodes += int(decoded)
             hit = GPUProbe(image, request)
+            hit.content_digest = digest
             self.conversions += 1
         self._items[request] = hit  # most recently used last
         while len(self._items) > self.capacity:
