@@ -50,6 +50,12 @@ class FinalRender:
         t = scene.frame_current / fps
         dt = 0.0 if self.last_time is None or t <= self.last_time else t - self.last_time
         self.last_time = t
+        from .gpu.pipeline import max_texture_size
+
+        limit = max_texture_size()
+        if w > limit or h > limit:
+            raise bridge.BridgeError(f"render size {w} x {h} is above this GPU's texture limit of {limit} pixels "
+                                     "per side; lower the resolution or its percentage")
         self.bridge.tag_all()  # final renders re-read geometry every frame (animation)
         cam = bridge.render_camera(depsgraph, w, h)
         data = self.bridge.frame(depsgraph, cam, time=t, dt=dt)
@@ -69,6 +75,10 @@ def render_final(engine, depsgraph) -> None:
         traceback.print_exc()
         engine.report({"ERROR"}, f"HDR IBL internal error: {type(exc).__name__}: {exc}")
         return
+    warnings = bridge.scene_warnings(depsgraph.scene) + list(result.stats.get("post", {}).get("notes", ()))
+    for w in warnings:
+        engine.report({"WARNING"}, f"HDR IBL: {w}")
+    result.stats["warnings"] = warnings
     x0, y0, x1, y1 = bridge.border_rect(depsgraph.scene)
     display, bad = _finite(result.display[y0:y1, x0:x1])
     hdr, bad_hdr = _finite(result.hdr[y0:y1, x0:x1])

@@ -112,8 +112,10 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     )
     exposure: FloatProperty(
         name="Exposure",
-        description="Exposure in stops for manual mode (0 = scene-linear radiance unchanged)",
+        description="Exposure in stops for manual mode, a compensation in automatic mode (0 = scene-linear radiance unchanged; -64 to 64, the sum with the automatic exposure too)",
         default=0.0,
+        min=-64.0,
+        max=64.0,
         soft_min=-10.0,
         soft_max=10.0,
         step=10,
@@ -149,16 +151,20 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     )
     exposure_min: FloatProperty(
         name="Minimum Exposure",
-        description="Lowest automatic exposure, in stops",
+        description="Lowest automatic exposure, in stops (-64 to 64)",
         default=-10.0,
+        min=-64.0,
+        max=64.0,
         soft_min=-20.0,
         soft_max=20.0,
         update=_tag_redraw,
     )
     exposure_max: FloatProperty(
         name="Maximum Exposure",
-        description="Highest automatic exposure, in stops (what a black frame gets)",
+        description="Highest automatic exposure, in stops (what a black frame gets, -64 to 64)",
         default=10.0,
+        min=-64.0,
+        max=64.0,
         soft_min=-20.0,
         soft_max=20.0,
         update=_tag_redraw,

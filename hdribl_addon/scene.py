@@ -98,6 +98,35 @@ def world_environment(scene) -> WorldEnvironment | None:
     return None
 
 
+def missing_world_image(scene) -> str | None:
+    """The path of the World's Environment Texture image when it names a file that does not
+    exist (and no other Environment Texture has one), i.e. when the shipped default probe is
+    used instead of what the user sees in Cycles; else None."""
+    world = scene.world
+    if world is None or world.node_tree is None or world_environment(scene) is not None:
+        return None
+    for node in world.node_tree.nodes:
+        if node.type == "TEX_ENVIRONMENT" and node.image is not None and node.image.packed_file is None:
+            return bpy.path.abspath(node.image.filepath, library=node.image.library) or node.image.name
+    return None
+
+
+def scene_warnings(scene) -> list[str]:
+    """One-line warnings about a scene that renders, but not as the user may expect: a World
+    image that is missing (the fallback probe is named), a panorama camera (rendered as a
+    perspective one). The engine reports them (WARNING) and the probe panel shows them."""
+    out = []
+    if not scene.hdribl.probe:
+        missing = missing_world_image(scene)
+        if missing is not None:
+            out.append(f"World image {os.path.basename(missing) or missing!r} not found ({missing}): "
+                       f"lit by the shipped probe {os.path.splitext(DEFAULT_PROBE_NAME)[0]!r} instead")
+    cam = scene.camera
+    if cam is not None and cam.type == "CAMERA" and cam.data.type == "PANO":
+        out.append(f"camera {cam.name!r} is a panorama camera: HDR IBL renders it as a perspective camera")
+    return out
+
+
 def probe_request(scene) -> ProbeRequest:
     """Which probe the scene asks for: ``scene.hdribl.probe``, else the World's Environment
     Texture (its projection and Mapping rotation included), else the shipped default."""
@@ -335,9 +364,19 @@ def render_camera(depsgraph, width: int, height: int) -> CameraData:
     r = scene.render
     proj = cam.calc_matrix_camera(depsgraph, x=width, y=height,
                                   scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y)
-    view = cam.matrix_world.inverted()
-    return CameraData(view=np.array(view, dtype=np.float64), projection=np.array(proj, dtype=np.float64),
-                      width=width, height=height)
+    world = np.array(cam.matrix_world, dtype=np.float64)
+    axes = np.linalg.norm(world[:3, :3], axis=0)
+    if not np.isfinite(world).all() or not (axes.min() > 1e-8 * max(axes.max(), 1e-30)) \
+            or abs(np.linalg.det(world[:3, :3] / axes)) < 1e-6:
+        raise BridgeError(f"camera {cam.name!r} has a zero (or non-finite) scale; "
+                          "give it a non-zero scale on every axis")
+    # Blender renders with the camera's scale removed (Cycles transform_clear_scale, EEVEE
+    # normalize_m4): the view is the inverse of the normalised matrix.
+    world[:3, :3] /= axes
+    view = np.linalg.inv(world)
+    if not np.isfinite(proj).all():
+        raise BridgeError(f"camera {cam.name!r} gives a non-finite projection (check its lens and clip range)")
+    return CameraData(view=view, projection=np.array(proj, dtype=np.float64), width=width, height=height)
 
 
 def viewport_camera(region_data, width: int, height: int) -> CameraData:

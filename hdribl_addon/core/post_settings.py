@@ -48,3 +48,57 @@ class PostSettings:
     vignette_strength: float = 0.5  # darkening at the corners (0 = none, 1 = black)
     vignette_radius: float = 0.6  # normalised radius (centre 0, corner 1) where it starts
     vignette_softness: float = 0.4  # width of the transition, normalised radius
+
+
+# Hard ranges of the numeric settings, applied in the maths (PostChain.run) whatever set them
+# (the properties' own hard limits, the CLI, a script building PostSettings by hand). Stops
+# are bounded to +-64: 2^64 = 1.8e19 keeps any finite float32 radiance times the exposure
+# finite after the final pass's 1e30 clamp (post_common.glsl POST_HUGE), and 2^-64 keeps
+# key_base / exposure finite; a manual exposure beyond that is black or white anyway.
+# Upper bounds the properties leave soft are generous (no UI value reaches them).
+STOPS_LIMIT = 64.0
+RANGES = {
+    "exposure": (-STOPS_LIMIT, STOPS_LIMIT),
+    "key_base": (0.001, 1000.0),
+    "exposure_min": (-STOPS_LIMIT, STOPS_LIMIT),
+    "exposure_max": (-STOPS_LIMIT, STOPS_LIMIT),
+    "percentile_low": (0.0, 50.0),
+    "percentile_high": (50.0, 100.0),
+    "adapt_speed_up": (0.0, 1000.0),
+    "adapt_speed_down": (0.0, 1000.0),
+    "adapt_delay": (0.0, 60.0),
+    "bloom_threshold": (0.0, 1e6),
+    "bloom_softness": (0.0, 1.0),
+    "bloom_intensity": (0.0, 1000.0),
+    "bloom_levels": (1, 6),
+    "bloom_falloff": (0.0, 100.0),
+    "bloom_taps": (3, 13),
+    "vignette_strength": (0.0, 1.0),
+    "vignette_radius": (0.0, 1.5),
+    "vignette_softness": (0.0, 1.5),
+}
+
+
+def clamped(s: PostSettings) -> tuple[PostSettings, list[str]]:
+    """``s`` with every numeric setting inside RANGES: out-of-range values are clamped
+    silently (as Blender clamps a property), a NaN is replaced by the field's default and
+    named in the returned notes (one line each, for the render report)."""
+    from dataclasses import fields, replace
+
+    defaults = {f.name: f.default for f in fields(PostSettings)}
+    changes, notes = {}, []
+    for name, (lo, hi) in RANGES.items():
+        v = getattr(s, name)
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            x = float("nan")
+        if x != x:  # NaN
+            x = float(defaults[name])
+            notes.append(f"setting {name} is not a number: {defaults[name]} used")
+        x = min(max(x, lo), hi)
+        if isinstance(defaults[name], int) and not isinstance(defaults[name], bool):
+            x = int(round(x))
+        if x != v:
+            changes[name] = x
+    return (replace(s, **changes) if changes else s), notes

@@ -62,6 +62,25 @@ class CameraData:
     def position(self) -> np.ndarray:
         return np.linalg.inv(self.view)[:3, 3]
 
+    def ray_basis(self) -> np.ndarray:
+        """(3, 3) world matrix B with the ray through NDC (x, y) along B @ (x, y, 1), for the
+        background pass (no depth unprojection, so any clip range works).
+
+        Perspective: a camera-frame point d maps to clip (x w, y w, w) = M d with M the
+        projection's rows 0, 1, 3 and columns 0-2 (its translation column is 0 in those rows);
+        M holds only the focal lengths and the lens shift, never near or far. So the ray is
+        d = M^-1 (x, y, 1) (w = -z = 1: in front of the camera), and B = R M^-1 with R the
+        camera -> world 3 x 3. inv(P V) instead mixes near ~1e-3 and far ~1e5 and, in the
+        shader's float32, gives NaN at such ranges. Orthographic: every ray is R (0, 0, -1),
+        B = [0, 0, R (0, 0, -1)]."""
+        r = np.linalg.inv(np.asarray(self.view, np.float64)[:3, :3])
+        if self.is_orthographic:
+            b = np.zeros((3, 3))
+            b[:, 2] = r @ np.array([0.0, 0.0, -1.0])
+            return b
+        m = np.asarray(self.projection, np.float64)[[0, 1, 3]][:, :3]
+        return r @ np.linalg.inv(m)
+
     def ray_directions(self) -> np.ndarray:
         """World-space unit ray directions through every pixel centre, (h, w, 3), rows bottom-up
         (the GPU's read-back order). fp64 reference of the background pass."""
@@ -76,9 +95,8 @@ class CameraData:
         xx, yy = np.meshgrid(x, y)
         inv = np.linalg.inv(self.projection @ self.view)
         near = np.stack([xx, yy, -np.ones_like(xx), np.ones_like(xx)], -1) @ inv.T
-        far = np.stack([xx, yy, np.ones_like(xx), np.ones_like(xx)], -1) @ inv.T
         o = near[..., :3] / near[..., 3:]
-        d = far[..., :3] / far[..., 3:] - o
+        d = np.stack([xx, yy, np.ones_like(xx)], -1) @ self.ray_basis().T  # see ray_basis
         return o, d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 

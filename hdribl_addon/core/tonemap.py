@@ -1,7 +1,7 @@
 """Tone curves, vignette and the final combine of the post chain (fp64 reference of
 shaders/post_tonemap_frag.glsl).
 
-Order of the final pass: sanitize -> (+ bloom) -> x exposure -> x vignette -> curve.
+Order of the final pass: sanitize -> (+ bloom) -> x exposure, sanitize -> x vignette -> curve.
 * eq. (2) of Jorge & Frishert 2007, per channel: c / (c + 1) (the seed's choice: more saturated);
 * eq. (1), on luminance with the colour ratios kept: c * Ld / L, Ld = L / (L + 1)
   (Reinhard et al. 2002, eq. 3 without the white point);
@@ -63,7 +63,7 @@ def combine(hdr, exposure: float, settings, bloom=None) -> np.ndarray:
     c = sanitize(np.asarray(hdr)[..., :3], clamp_negative=settings.tonemap != "NONE")
     if bloom is not None:
         c = c + np.asarray(bloom, np.float64)[..., :3]
-    c = c * float(exposure)
+    c = sanitize(c * float(exposure))  # a huge radiance x a large exposure stays finite
     if settings.use_vignette:
         h, w = c.shape[:2]
         c = c * vignette(w, h, settings.vignette_strength, settings.vignette_radius,

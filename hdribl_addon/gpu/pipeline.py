@@ -24,7 +24,7 @@ BACKGROUND = sl.ShaderSpec(
     name="hdribl_background",
     sources=probe_gpu.PROBE_SOURCES + ("background_frag.glsl",),
     samplers=probe_gpu.PROBE_SAMPLERS,
-    push=(("MAT4", "inv_viewproj"), ("FLOAT", "bg_alpha")),
+    push=(("MAT4", "ray_basis"), ("FLOAT", "bg_alpha")),
 )
 
 OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n"
@@ -52,6 +52,23 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpe
         typedef=OBJECT_BLOCK,
         uniform_bufs=((0, "ObjectBlock", "obj"),),
     )
+
+
+def normal_matrix(model: np.ndarray) -> np.ndarray | None:
+    """4 x 4 with the inverse transpose of ``model``'s 3 x 3, or None when the instance is
+    degenerate: a non-finite matrix, or one that flattens the mesh (an axis scaled to 0, so
+    |det| of the column-normalised 3 x 3 below 1e-9; such a mesh covers no area and is not
+    drawn)."""
+    m = np.asarray(model, dtype=np.float64)
+    if not np.isfinite(m).all():
+        return None
+    a = m[:3, :3]
+    axes = np.linalg.norm(a, axis=0)
+    if not axes.min() > 1e-12 * max(axes.max(), 1e-300) or abs(np.linalg.det(a / axes)) < 1e-9:
+        return None
+    normal = np.eye(4)
+    normal[:3, :3] = np.linalg.inv(a).T
+    return normal if np.isfinite(normal).all() else None
 
 
 def _gl_matrix(m: np.ndarray) -> list[float]:
@@ -87,6 +104,14 @@ class _MeshBatches:
             vbo.attr_fill("pos", np.ascontiguousarray(mesh.positions[first:first + count], np.float32))
             vbo.attr_fill("nor", np.ascontiguousarray(mesh.normals[first:first + count], np.float32))
             self.ranges.append((slot, gpu.types.GPUBatch(type="TRIS", buf=vbo)))
+
+
+def max_texture_size() -> int:
+    """The GPU's largest texture side (gpu.capabilities.max_texture_size_get; 16384 on
+    llvmpipe): every render target is one texture of the frame's size."""
+    import gpu
+
+    return int(gpu.capabilities.max_texture_size_get())
 
 
 _SHARED_PROBES = []
@@ -161,10 +186,12 @@ class Pipeline:
         cam = frame.camera
         viewproj = cam.projection @ cam.view
         bg = sl.shader(replace(BACKGROUND, defines=BACKGROUND.defines + probe.defines))
+        basis = np.zeros((4, 4))
+        basis[:3, :3] = cam.ray_basis()
 
         def bind_bg(s):
             probe.bind(s)
-            s.uniform_float("inv_viewproj", _gl_matrix(np.linalg.inv(viewproj)))
+            s.uniform_float("ray_basis", _gl_matrix(basis))
             s.uniform_float("bg_alpha", 0.0 if frame.transparent_background else 1.0)
 
         with fb.bind():
@@ -187,8 +214,9 @@ class Pipeline:
                 if batches is None:
                     continue
                 model = np.asarray(inst.matrix, dtype=np.float64)
-                normal = np.eye(4)
-                normal[:3, :3] = np.linalg.inv(model[:3, :3]).T
+                normal = normal_matrix(model)
+                if normal is None:
+                    continue  # scaled to 0 on an axis (or non-finite): nothing to draw
                 block = np.array(_gl_matrix(model) + _gl_matrix(normal), dtype=np.float32)
                 ubo = gpu.types.GPUUniformBuf(block)
                 for slot, batch in batches.ranges:

@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, field
 from ..core import bloom as core_bloom
 from ..core import exposure as core_exposure
 from ..core.luminance import LumStats
-from ..core.post_settings import PostSettings
+from ..core.post_settings import STOPS_LIMIT, PostSettings, clamped
 from ..core import luminance as core_luminance
 from . import post_reduce
 from . import shader_lib as sl
@@ -68,6 +68,7 @@ class PostStats:
     bloom_energy: float | None = None  # mean scene-linear luminance added by the bloom
     adapting: bool = False  # exposure still moving (viewport: keep redrawing)
     passes: list = field(default_factory=list)  # passes that ran, in order
+    notes: list = field(default_factory=list)  # settings that were NaN and replaced (clamped())
     reduction: str = ""
 
     def as_dict(self) -> dict:
@@ -139,6 +140,8 @@ class PostChain:
             else:
                 self.adaptation = core_exposure.Adaptation()
                 stops = float(s.exposure)
+            # automatic + compensation can reach 2 x STOPS_LIMIT: clamp the sum (NaN -> 0)
+            stops = min(max(stops, -STOPS_LIMIT), STOPS_LIMIT) if stops == stops else 0.0
             stats.exposure_stops = stops
             stats.exposure = res["exposure"] = 2.0 ** stops
             if not auto:
@@ -226,7 +229,8 @@ class PostChain:
         ``dt``: seconds since this view's previous frame (0 = first frame / still render:
         the exposure jumps to its target). Returns (display texture RGBA32F, PostStats).
         """
-        stats = PostStats(reduction=self.reduction.variant)
+        settings, notes = clamped(settings)  # core/post_settings.py RANGES: no overflow, no NaN
+        stats = PostStats(reduction=self.reduction.variant, notes=notes)
         graph = self._graph(settings, float(dt) if math.isfinite(dt) else 0.0, stats)
         res = {"hdr": hdr_tex}
         outputs = self.outputs(settings)

@@ -13,7 +13,9 @@ void main()
   /* U_1 of the upsample chain (post_bloom_up_frag.glsl), bilinear at this pixel's centre */
   c += bloom_scale * texture(bloom, gl_FragCoord.xy / (2.0 * vec2(textureSize(bloom, 0)))).rgb;
 #endif
-  c *= exposure;
+  /* sanitize again: radiance up to float32's 3.4e38 (or a half-float bloom level that
+   * overflowed) times a large exposure is Inf, and Inf / (Inf + 1) would be NaN */
+  c = sanitize(c * exposure);
 #ifdef USE_VIGNETTE
   /* vignette = (strength, radius, softness, aspect); r = 1 at a corner */
   vec2 size = vec2(textureSize(hdr, 0));

@@ -6,6 +6,7 @@ from __future__ import annotations
 import bpy
 
 from .. import frames
+from .. import scene as bridge
 
 ENGINE = "HDRIBL"
 
@@ -50,6 +51,8 @@ class RENDER_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
         layout.prop(s, "probe")
         if not s.probe:
             layout.label(text="Empty: the World's Environment Texture, else the default probe", icon="INFO")
+        for w in bridge.scene_warnings(context.scene):
+            layout.label(text=w, icon="ERROR")
         for name in ("probe_layout", "probe_rotation"):
             if hasattr(s, name):
                 layout.prop(s, name)
