@@ -97,22 +97,29 @@ def test_probe_rewritten_between_renders_is_reread(gpu_run, tmp_path):
 # --- disk cache entries of any corruption ----------------------------------------------------
 
 def _corruptions(entry: bytes):
+    import zlib
+
     magic = probe_store.MAGIC
-    (n,) = struct.unpack("<Q", entry[len(magic):len(magic) + 8])
-    head = entry[:len(magic) + 8 + n]
+    m = len(magic)
+    (n,) = struct.unpack("<Q", entry[m:m + 8])
+    head = entry[:m + 12 + n]  # magic, length, CRC-32 of the JSON, the JSON
     npy = entry[len(head):]
     hdr_len = struct.unpack("<H", npy[8:10])[0]
     huge_shape = npy[:10] + npy[10:10 + hdr_len].replace(b"(", b"(99999999999, ", 1) + npy[10 + hdr_len:]
+    flipped = bytearray(entry)
+    flipped[len(head) + 10 + hdr_len + 1000] ^= 0x10  # one bit of one texel
     return {
-        "garbage_length": magic + struct.pack("<Q", 2**63 - 5) + entry[len(magic) + 8:],
-        "length_past_end": magic + struct.pack("<Q", len(entry)) + entry[len(magic) + 8:],
-        "truncated_json": entry[:len(magic) + 8 + n // 2],
+        "garbage_length": magic + struct.pack("<Q", 2**63 - 5) + entry[m + 8:],
+        "length_past_end": magic + struct.pack("<Q", len(entry)) + entry[m + 8:],
+        "truncated_json": entry[:m + 12 + n // 2],
         "truncated_array": entry[:len(entry) - 100],
-        "wrong_magic": b"XXXXXXXX" + entry[len(magic):],
+        "wrong_magic": b"XXXXXXXX" + entry[m:],
         "empty": b"",
         "huge_array_shape": head + huge_shape,
-        "json_not_dict": magic + struct.pack("<Q", 2) + b"[]",
+        "json_not_dict": magic + struct.pack("<QI", 2, zlib.crc32(b"[]")) + b"[]",
         "nan_pixels": head + npy[:len(npy) - 12] + np.full(3, np.nan, "<f4").tobytes(),
+        "flipped_bit": bytes(flipped),
+        "flipped_json": entry[:m + 12] + entry[m + 12:m + 20].swapcase() + entry[m + 20:],
     }
 
 
@@ -214,9 +221,9 @@ def test_extreme_manual_exposure(addon, tmp_path, stops):
     from hdribl_addon import frames
 
     img = sky_ground()
-    img[10:12, 30:34] = 1e5  # a sun: 2^126 x 1e5 overflows float32 (the black frame)
+    img[10:12, 14:18] = 1e5  # a sun towards +Y, 29 degrees up: 2^126 x 1e5 overflows float32 (the black frame)
     scene = scene_with_probe(write_image(tmp_path / "s.exr", img), (16, 9))
-    scene.camera.rotation_euler = (math.pi / 2 + 0.6, 0.0, 0.0)  # the sun in view
+    scene.camera.rotation_euler = (math.pi / 2 + 0.5, 0.0, 0.0)  # the sun in view
     s = scene.hdribl
     s.tonemap, s.use_bloom = "REINHARD_RGB", True
     s.exposure = stops  # the property clamps to [-64, 64] but keeps a NaN

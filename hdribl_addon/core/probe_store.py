@@ -14,13 +14,13 @@ of ~0.7 s. A copy of a small file shares its entries; a copy of a big one (new m
 its own, which only costs a conversion.
 
 Entry format (``.hdc``): 8 magic bytes, the JSON metadata's length (8 bytes, little
-endian), the JSON (which lists the arrays), then each array as a raw ``.npy`` record
-(numpy.lib.format). No zip, no CRC: measured on a 1024 x 512 probe, writing the 6 MB entry
-takes ~2-3 ms and reading it ~2 ms, against ~9 ms / ~8 ms for the ``np.savez`` zip it
+endian) and CRC-32 (4 bytes), the JSON (which lists the arrays and their CRC-32s), then each array as a raw
+``.npy`` record (numpy.lib.format). No zip: measured on a 1024 x 512 probe, writing the 6 MB
+entry takes ~2-3 ms and reading it ~2 ms (+ 2.8 ms for the CRC), against ~9 ms / ~8 ms for the ``np.savez`` zip it
 replaces and ~16 ms to decode and sanitise the 171 KB DWAB EXR again, so the entry pays on
 every warm load. Entries are written atomically (temporary file + rename); an unreadable one
 (wrong magic, a length field or array header that points past the end of the file,
-truncation, bad JSON, arrays of the wrong shape or with NaN) is recomputed and replaced,
+truncation, bad JSON, a CRC mismatch, arrays of the wrong shape or with NaN) is recomputed and replaced,
 never trusted to size an allocation.
 
 ``STATS`` counts decodes (files actually read), disk hits and irradiance computations, for
@@ -35,6 +35,7 @@ import os
 import struct
 import tempfile
 import time
+import zlib
 
 import numpy as np
 
@@ -42,8 +43,8 @@ from . import irradiance as irr
 from . import layouts
 from .probe_io import ProbeImage, latlong_width_for, load_probe
 
-VERSION = 2
-MAGIC = b"HDRIBLC2"
+VERSION = 3
+MAGIC = b"HDRIBLC3"
 FULL_HASH_BYTES = 64 << 20  # files up to 64 MiB are hashed whole
 SAMPLE_BLOCKS = 16
 STATS = {"decodes": 0, "disk_hits": 0, "irradiance_builds": 0, "irradiance_hits": 0}
@@ -150,13 +151,25 @@ def _read(key: str) -> dict | None:
             end = os.fstat(f.fileno()).st_size
             if f.read(len(MAGIC)) != MAGIC:
                 return None
-            (n,) = struct.unpack("<Q", f.read(8))
+            n, head_crc = struct.unpack("<QI", f.read(12))
             if n > end - f.tell():
                 raise ValueError("metadata length past the end of the entry")
-            meta = json.loads(f.read(n).decode("utf-8"))
+            head = f.read(n)
+            if zlib.crc32(head) != head_crc:
+                raise ValueError("metadata checksum mismatch")
+            meta = json.loads(head.decode("utf-8"))
             if not isinstance(meta, dict) or not isinstance(meta.get("_arrays"), list):
                 raise ValueError("bad metadata")
-            out = {str(name): _read_npy(f, end) for name in meta.pop("_arrays")}
+            names = meta.pop("_arrays")
+            crcs = meta.pop("_crc32", None)
+            if not isinstance(crcs, list) or len(crcs) != len(names):
+                raise ValueError("no checksums")
+            out = {}
+            for name, crc in zip(names, crcs):
+                a = _read_npy(f, end)
+                if _crc(a) != crc:
+                    raise ValueError(f"checksum mismatch in {name!r}")
+                out[str(name)] = a
         out["meta"] = meta
         return out
     except _CORRUPT:  # json.JSONDecodeError is a ValueError
@@ -183,6 +196,12 @@ def _valid_irradiance_entry(hit: dict, method: str) -> bool:
     return ok and a.dtype.kind == "f" and bool(np.isfinite(a).all()) and "error" in hit.get("meta", {})
 
 
+def _crc(a: np.ndarray) -> int:
+    """CRC-32 of an array's bytes (zlib): 2.8 ms for a 6 MB latlong, measured here, against
+    ~2 ms to read it, so a flipped bit anywhere in an entry is caught, not rendered."""
+    return zlib.crc32(memoryview(np.ascontiguousarray(a).reshape(-1)).cast("B"))
+
+
 def _write(key: str, arrays: dict, meta: dict) -> None:
     p = _entry(key)
     if p is None:
@@ -190,10 +209,11 @@ def _write(key: str, arrays: dict, meta: dict) -> None:
     tmp = None
     try:
         os.makedirs(os.path.dirname(p), exist_ok=True)
-        head = json.dumps(dict(meta, _arrays=list(arrays))).encode("utf-8")
+        arrays = {k: np.ascontiguousarray(a) for k, a in arrays.items()}
+        head = json.dumps(dict(meta, _arrays=list(arrays), _crc32=[_crc(a) for a in arrays.values()])).encode("utf-8")
         fd, tmp = tempfile.mkstemp(dir=os.path.dirname(p), suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
-            f.write(MAGIC + struct.pack("<Q", len(head)) + head)
+            f.write(MAGIC + struct.pack("<QI", len(head), zlib.crc32(head)) + head)
             for a in arrays.values():
                 np.lib.format.write_array(f, np.ascontiguousarray(a), allow_pickle=False)
         os.replace(tmp, p)
