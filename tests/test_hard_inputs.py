@@ -67,6 +67,19 @@ def test_every_float_format_reads_like_exr(tmp_path):
         err = np.abs(got / img - 1).max()
         # .hdr is RGBE: 8-bit mantissa, relative step 2^-8 = 0.4 %; measured 0.38 %; others exact
         assert err < (0.01 if name == "hdr" else 1e-6), (name, err)
+    # Radiance files may store their rows bottom-up ("+Y" resolution line, OpenImageIO reports
+    # Orientation 4); written by hand: RGBE (128, 128, 128, 129) = 1.0, (..., 127) = 0.25
+    top, bottom = bytes([128, 128, 128, 129]) * 4, bytes([128, 128, 128, 127]) * 4
+    for line, rows in (("-Y 2 +X 4", top + bottom), ("+Y 2 +X 4", bottom + top)):
+        p = tmp_path / "by_hand.hdr"
+        p.write_bytes(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + line.encode() + b"\n" + rows)
+        assert probe_io.load_probe(str(p), "LATLONG").pixels[:, 0, 0].tolist() == [1.0, 0.25], line
+    # every TIFF orientation (EXIF 1-8), stored as the spec says a file displaying ``img`` holds it
+    stored = {2: img[:, ::-1], 5: img.transpose(1, 0, 2), 6: np.rot90(img, 1), 7: img[::-1, ::-1].transpose(1, 0, 2),
+              8: np.rot90(img, -1)}
+    for o, a in stored.items():
+        got = probe_io.load_probe(write_image(tmp_path / f"o{o}.tif", a, orientation=o), "LATLONG").pixels
+        assert np.array_equal(got, img), o  # orientations 5 and 7: OpenImageIO's reorient swaps them
     # before the fix the .pfm rows came back bottom-up: its top row read 0.05 instead of 0.89
     assert probe_io.load_probe(paths["pfm"], "LATLONG").pixels[0].mean() > 0.8  # 0.89 (RGB mean of the top row)
 

@@ -119,13 +119,30 @@ def _open_config(OIIO):
     return cfg
 
 
+# The image as displayed, from the stored one, for each EXIF / TIFF Orientation value (the
+# spec's words: 5 "0th row = visual left-hand side, 0th column = visual top" is the plain
+# transpose; 7 "0th row = visual right-hand side, 0th column = visual bottom" the
+# anti-transpose). Done here rather than by ImageBufAlgo.reorient: OpenImageIO 3.0.9 returns
+# orientations 5 and 7 the other way round (measured on a 3 x 2 TIFF).
+_DISPLAYED = {
+    1: lambda a: a,
+    2: lambda a: a[:, ::-1],  # mirrored horizontally
+    3: lambda a: a[::-1, ::-1],  # rotated 180 degrees
+    4: lambda a: a[::-1],  # mirrored vertically
+    5: lambda a: a.transpose(1, 0, 2),
+    6: lambda a: np.rot90(a, -1),  # to show: turn 90 degrees clockwise
+    7: lambda a: a[::-1, ::-1].transpose(1, 0, 2),
+    8: lambda a: np.rot90(a, 1),  # to show: turn 90 degrees counter-clockwise
+}
+
+
 class _Reader:
     """An open image: its spec, and reading all of it or a strip of scanlines, rows top-first.
 
     Orientation: files whose ``Orientation`` metadata (EXIF/TIFF convention, 1-8; Radiance
     .hdr files with a ``+Y`` or ``-X`` resolution line report it too) is not 1 (top-left) are
-    read whole and reoriented by OpenImageIO (ImageBufAlgo.reorient) when opened, so every
-    layout sees the image as displayed; ``width`` / ``height`` are then the displayed ones."""
+    read whole and reoriented (:data:`_DISPLAYED`) when opened, so every layout sees the image
+    as displayed; ``width`` / ``height`` are then the displayed ones."""
 
     def __init__(self, path: str):
         if not path or not os.path.isfile(path):
@@ -157,15 +174,9 @@ class _Reader:
         self.srgb = self.ldr and ("lin" not in cs)
 
     def _reoriented(self) -> np.ndarray:
-        OIIO = self.OIIO
-        buf = OIIO.ImageBuf(self.path, 0, 0, _open_config(OIIO))
-        out = OIIO.ImageBufAlgo.reorient(buf)
-        px = out.get_pixels(OIIO.FLOAT) if not out.has_error else None
-        if px is None or getattr(px, "size", 0) == 0:
-            msg = _first_line(out.geterror() or buf.geterror(), "no pixels")
-            raise ProbeError(f"cannot read probe {_name(self.path)!r} (orientation {self.orientation}): {msg}")
-        s = out.spec()
-        return np.asarray(px, np.float32).reshape(s.height, s.width, s.nchannels)
+        px = self._check(self.inp.read_image(0, 0, 0, self.nch, self.OIIO.FLOAT), "pixels")
+        px = np.asarray(px, np.float32).reshape(self.height, self.width, self.nch)
+        return np.ascontiguousarray(_DISPLAYED.get(self.orientation, _DISPLAYED[1])(px))
 
     def close(self):
         if self.inp is not None:

@@ -121,12 +121,13 @@ def _read_npy(f, end: int) -> np.ndarray:
     huge allocation (numpy's read_array would allocate the shape first)."""
     fmt = np.lib.format
     version = fmt.read_magic(f)
-    if version == (1, 0):
-        shape, fortran, dtype = fmt.read_array_header_1_0(f)
-    elif version == (2, 0):
-        shape, fortran, dtype = fmt.read_array_header_2_0(f)
-    else:
+    if version not in ((1, 0), (2, 0)):
         raise ValueError(f"unsupported .npy version {version}")
+    read_header = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+    try:
+        shape, fortran, dtype = read_header(f)
+    except Exception as exc:  # numpy parses the header with ast: SyntaxError, TokenError, ... on garbage
+        raise ValueError(f"bad array header: {type(exc).__name__}") from exc
     if dtype.hasobject or fortran or any(int(n) < 0 for n in shape):
         raise ValueError("unexpected array header")
     count = int(np.prod(shape, dtype=np.int64)) if shape else 1
