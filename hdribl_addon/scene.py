@@ -147,6 +147,9 @@ def probe_request(scene) -> ProbeRequest:
     kwargs = {}
     if hasattr(s, "irradiance") and "irradiance" in ProbeRequest.__dataclass_fields__:
         kwargs["irradiance"] = s.irradiance
+    # a NaN / Inf rotation is no rotation; a huge one is reduced to (-pi, pi] here in fp64
+    # (the shaders' float32 sin/cos of 1e30 rad would be noise)
+    rotation = math.remainder(rotation, 2.0 * math.pi) if math.isfinite(rotation) else 0.0
     return ProbeRequest(path=os.path.normpath(path), storage=s.storage, cube_size=int(s.cube_size),
                         rotation=rotation, layout=layout, **kwargs)
 

@@ -271,6 +271,7 @@ def test_fuzz_exposure_settings(addon, tmp_path):
         s.bloom_threshold = float(rng.choice([0.0, 4.0, 1e30, float("nan")]))
         s.bloom_intensity = float(rng.choice([0.0, 0.2, 1e30, float("nan")]))
         s.adapt_speed_up = float(rng.choice([4.56, 1e30, float("nan")]))
+        s.probe_rotation = float(rng.choice([0.0, 1.0, 1e30, -1e12, float("nan"), float("inf")]))
         case = dict(i=i, mode=s.exposure_mode, exposure=s.exposure, tonemap=s.tonemap, bloom=s.use_bloom,
                     range=(s.exposure_min, s.exposure_max), key=s.key_base)
         what, res = outcome(scene, case)
