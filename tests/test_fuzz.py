@@ -366,3 +366,81 @@ def test_fuzz_cli_extreme_exposure(tmp_path):
         buf = OIIO.ImageBuf(str(out))
         px = np.asarray(buf.get_pixels(OIIO.FLOAT))
         assert np.isfinite(px).all() and (px[..., :3].min() > 0.99 if stops > 0 else px[..., :3].max() < 0.01)
+
+
+def _api_cases(paths, n, seed):
+    """Hand-built FrameData through Pipeline.render (no bpy, no property clamps): hostile
+    cameras, instance matrices and PostSettings values. Returns one (case, outcome) per run."""
+    from hdribl_addon.core.post_settings import RANGES, PostSettings
+    from hdribl_addon.core.scene_data import (CameraData, FrameData, InstanceData, MaterialData, ProbeRequest,
+                                              look_at_view, perspective_matrix, uv_sphere)
+    from hdribl_addon.gpu.pipeline import Pipeline
+
+    rng = np.random.default_rng(seed)
+    pipe = Pipeline()
+    sphere = uv_sphere(12, 6)
+    bad = (0.0, 1e-300, 1e30, -1e30, float("nan"), float("inf"), float("-inf"), 1e6, -1e6)
+    out = []
+    for i in range(n):
+        w, h = int(rng.integers(1, 24)), int(rng.integers(1, 24))
+        near = float(10 ** rng.uniform(-8, 1))
+        far = float(near * 10 ** rng.uniform(0.5, 20))
+        fov = float(rng.choice([1e-6, 0.5, 1.2, 3.1]))
+        if rng.integers(0, 4) == 0:
+            proj = np.diag([1.0, 1.0, -2.0 / (far - near), 1.0])
+            proj[2, 3] = -(far + near) / (far - near)
+        else:
+            proj = perspective_matrix(fov, w / h, near, far)
+        view = look_at_view(rng.normal(size=3) * 5 + np.array([0.0, -6.0, 0.0]), (0.0, 0.0, 0.0))
+        kind = int(rng.integers(0, 6))
+        if kind == 0:
+            view[:3, 0] = 0.0  # zero-scale camera
+        elif kind == 1:
+            view[0, 0] = float("nan")
+        cam = CameraData(view=view, projection=proj, width=w, height=h if kind != 2 else 0)
+        m = np.eye(4)
+        m[:3, :3] *= rng.choice([0.0, 1.0, 1e-20, 3.0, -1.0], size=3)
+        if rng.integers(0, 5) == 0:
+            m[int(rng.integers(0, 3)), int(rng.integers(0, 4))] = float(rng.choice(bad))
+        inst = InstanceData(sphere.key, m, (MaterialData(str(rng.choice(["MIRROR", "GLASS", "DIFFUSE", "PORCELAIN"]))),))
+        values = {name: (float(rng.choice(bad)) if rng.integers(0, 2) else float(rng.uniform(lo, hi)))
+                  for name, (lo, hi) in RANGES.items()}
+        for name in ("bloom_levels", "bloom_taps"):
+            values[name] = int(rng.choice([-5, 0, 1, 3, 7, 100]))
+        post = PostSettings(exposure_mode=str(rng.choice(["AUTO", "MANUAL"])),
+                            tonemap=str(rng.choice(["REINHARD_RGB", "REINHARD_LUMINANCE", "NONE"])),
+                            use_bloom=bool(rng.integers(0, 2)), use_vignette=bool(rng.integers(0, 2)), **values)
+        probe = ProbeRequest(path=paths[int(rng.integers(0, len(paths)))], storage=str(rng.choice(STORAGES)),
+                             cube_size=16, rotation=float(rng.choice([0.0, 1.0, -7.0])))
+        frame = FrameData(camera=cam, probe=probe, post=post, meshes={sphere.key: sphere}, instances=[inst],
+                          dt=float(rng.choice([0.0, 1 / 24, 1e9, float("nan")])))
+        case = dict(i=i, size=(w, cam.height), near=near, far=far, fov=fov, kind=kind)
+        try:
+            res = pipe.render(frame)
+        except ValueError as exc:
+            out.append((case, ("error", str(exc))))
+            continue
+        out.append((case, ("ok", (bool(np.isfinite(res.hdr).all()), bool(np.isfinite(res.display).all()),
+                                  float(res.stats["post"]["exposure_stops"])))))
+    return out
+
+
+N_API = 200
+
+
+def test_fuzz_python_api(gpu_run, tmp_path):
+    rng = np.random.default_rng(SEED + 8)
+    paths = [write_image(tmp_path / f"p{k}.{ext}", hostile_probe(rng, 8, 16, kind))
+             for k, (ext, kind) in enumerate((("exr", "sky_ground"), ("pfm", "constant"), ("hdr", "black")))]
+    results = gpu_run(_api_cases, paths, N_API, SEED + 8)
+    assert len(results) == N_API
+    errors = 0
+    for case, (what, value) in results:
+        if what == "error":
+            errors += 1
+            assert len(value.splitlines()) == 1 and case["kind"] in (0, 1, 2), (case, value)
+            continue
+        finite_hdr, finite_display, stops = value
+        assert case["kind"] not in (0, 1, 2), (case, "a degenerate camera rendered")
+        assert finite_hdr and finite_display and math.isfinite(stops) and abs(stops) <= 64.0, (case, value)
+    assert 0 < errors < N_API, errors

@@ -71,6 +71,24 @@ def normal_matrix(model: np.ndarray) -> np.ndarray | None:
     return normal if np.isfinite(normal).all() else None
 
 
+def check_camera(cam) -> None:
+    """ValueError (one line) for a camera the pipeline cannot render: a size outside 1 ..
+    max_texture_size(), a non-finite matrix, or a singular view (a camera scaled to 0)."""
+    w, h = int(cam.width), int(cam.height)
+    limit = max_texture_size()
+    if not (1 <= w <= limit and 1 <= h <= limit):
+        raise ValueError(f"frame size {w} x {h} is outside 1 .. {limit} (this GPU's texture limit) per side")
+    view, proj = np.asarray(cam.view, np.float64), np.asarray(cam.projection, np.float64)
+    if not (np.isfinite(view).all() and np.isfinite(proj).all()):
+        raise ValueError("the camera's view or projection matrix is not finite")
+    a = view[:3, :3]
+    axes = np.linalg.norm(a, axis=0)
+    if not axes.min() > 1e-12 * max(axes.max(), 1e-300) or abs(np.linalg.det(a / axes)) < 1e-9:
+        raise ValueError("the camera's view matrix is singular (a camera scaled to 0?)")
+    if not cam.is_orthographic and abs(np.linalg.det(proj[[0, 1, 3]][:, :3])) < 1e-300:
+        raise ValueError("the camera's projection has no field of view")
+
+
 def _gl_matrix(m: np.ndarray) -> list[float]:
     """Row-major numpy (4, 4) -> column-major flat list, as GLSL reads a mat4."""
     return [float(x) for x in np.asarray(m, dtype=np.float64).T.ravel()]
@@ -239,6 +257,7 @@ class Pipeline:
         times = {}
         t = time.perf_counter()
         w, h = int(frame.camera.width), int(frame.camera.height)
+        check_camera(frame.camera)
         probe = self.probes.get(frame.probe)
         if any(m.brdf in NEEDS_IRRADIANCE for inst in frame.instances for m in inst.materials):
             probe.ensure_irradiance(frame.probe.irradiance)
