@@ -374,9 +374,9 @@ def render_camera(depsgraph, width: int, height: int) -> CameraData:
         raise BridgeError(f"camera {cam.name!r} has a zero (or non-finite) scale; "
                           "give it a non-zero scale on every axis")
     # Blender renders with the camera's scale removed (Cycles transform_clear_scale, EEVEE
-    # normalize_m4): the view is the inverse of the normalised matrix.
-    world[:3, :3] /= axes
-    view = np.linalg.inv(world)
+    # normalize_m4): the view is the inverse of the column-normalised matrix (in mathutils'
+    # float32, as the viewport's view_matrix is).
+    view = np.array(cam.matrix_world.normalized().inverted(), dtype=np.float64)
     if not np.isfinite(proj).all():
         raise BridgeError(f"camera {cam.name!r} gives a non-finite projection (check its lens and clip range)")
     return CameraData(view=view, projection=np.array(proj, dtype=np.float64), width=width, height=height)

@@ -219,6 +219,10 @@ def test_zero_scale_object_is_not_drawn_and_zero_scale_camera_is_an_error(addon,
     cube = bpy.context.object
     with_cube = render(scene).hdr
     assert not np.array_equal(with_cube, ref)  # the cube is seen
+    scene.camera.scale = (2.0, 0.5, 3.0)  # Blender ignores a camera's scale; so does the engine
+    scaled = render(scene).hdr
+    assert np.abs(scaled - with_cube).max() < 1e-5  # measured 0 (before: 0.25, a distorted view)
+    scene.camera.scale = (1.0, 1.0, 1.0)
     for axis in range(3):
         cube.scale = tuple(0.0 if i == axis else 1.0 for i in range(3))
         res = render(scene)  # before: "internal error: LinAlgError: Singular matrix"
