@@ -103,12 +103,19 @@ def missing_world_image(scene) -> str | None:
     exist (and no other Environment Texture has one), i.e. when the shipped default probe is
     used instead of what the user sees in Cycles; else None."""
     world = scene.world
-    if world is None or world.node_tree is None or world_environment(scene) is not None:
+    if world is None or world.node_tree is None:
         return None
-    for node in world.node_tree.nodes:
-        if node.type == "TEX_ENVIRONMENT" and node.image is not None and node.image.packed_file is None:
-            return bpy.path.abspath(node.image.filepath, library=node.image.library) or node.image.name
-    return None
+    missing = None
+    for node in world.node_tree.nodes:  # as world_environment() picks, without unpacking anything
+        if node.type != "TEX_ENVIRONMENT" or node.image is None:
+            continue
+        if node.image.packed_file is not None:
+            return None
+        path = bpy.path.abspath(node.image.filepath, library=node.image.library)
+        if path and os.path.isfile(path):
+            return None
+        missing = missing or path or node.image.name
+    return missing
 
 
 def scene_warnings(scene) -> list[str]:

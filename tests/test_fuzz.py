@@ -218,9 +218,10 @@ def test_fuzz_clip_ranges_and_frame_sizes(addon, gpu_run, tmp_path):
         what, res = outcome(scene, case)
         assert what == "ok", (case, res)
         # the background's rays do not depend on the clip range; what remains is Blender's
-        # float32 projection (its focal terms are computed through the near plane): measured
-        # up to 1.7e-6 relative, bound 2e-5
-        assert np.allclose(res.hdr, ref, rtol=2e-5, atol=1e-7), (case, np.abs(res.hdr - ref).max())
+        # float32 projection (its focal terms are computed through the near plane), seen most
+        # on the sky / ground edge: measured up to 1.8e-6 of the frame's peak, bound 1e-5
+        diff = np.abs(res.hdr - ref).max()
+        assert diff <= 1e-5 * float(np.abs(ref).max()), (case, diff)
     limit = gpu_run(max_texture_size)
     for size in ((limit + 1, 4), (4, limit + 1), (65536, 4)):  # 65536: Blender's largest resolution
         set_size(scene, *size)
