@@ -99,6 +99,42 @@ def world_environment(scene) -> WorldEnvironment | None:
     return None
 
 
+def missing_world_image(scene) -> str | None:
+    """The path of the World's Environment Texture image when it names a file that does not
+    exist (and no other Environment Texture has one), i.e. when the shipped default probe is
+    used instead of what the user sees in Cycles; else None."""
+    world = scene.world
+    if world is None or world.node_tree is None:
+        return None
+    missing = None
+    for node in world.node_tree.nodes:  # as world_environment() picks, without unpacking anything
+        if node.type != "TEX_ENVIRONMENT" or node.image is None:
+            continue
+        if node.image.packed_file is not None:
+            return None
+        path = bpy.path.abspath(node.image.filepath, library=node.image.library)
+        if path and os.path.isfile(path):
+            return None
+        missing = missing or path or node.image.name
+    return missing
+
+
+def scene_warnings(scene) -> list[str]:
+    """One-line warnings about a scene that renders, but not as the user may expect: a World
+    image that is missing (the fallback probe is named), a panorama camera (rendered as a
+    perspective one). The engine reports them (WARNING) and the probe panel shows them."""
+    out = []
+    if not scene.hdribl.probe:
+        missing = missing_world_image(scene)
+        if missing is not None:
+            out.append(f"World image {os.path.basename(missing) or missing!r} not found ({missing}): "
+                       f"lit by the shipped probe {os.path.splitext(DEFAULT_PROBE_NAME)[0]!r} instead")
+    cam = scene.camera
+    if cam is not None and cam.type == "CAMERA" and cam.data.type == "PANO":
+        out.append(f"camera {cam.name!r} is a panorama camera: HDR IBL renders it as a perspective camera")
+    return out
+
+
 def probe_request(scene) -> ProbeRequest:
     """Which probe the scene asks for: ``scene.hdribl.probe``, else the World's Environment
     Texture (its projection and Mapping rotation included), else the shipped default."""
@@ -119,6 +155,9 @@ def probe_request(scene) -> ProbeRequest:
     kwargs = {}
     if hasattr(s, "irradiance") and "irradiance" in ProbeRequest.__dataclass_fields__:
         kwargs["irradiance"] = s.irradiance
+    # a NaN / Inf rotation is no rotation; a huge one is reduced to (-pi, pi] here in fp64
+    # (the shaders' float32 sin/cos of 1e30 rad would be noise)
+    rotation = math.remainder(rotation, 2.0 * math.pi) if math.isfinite(rotation) else 0.0
     return ProbeRequest(path=os.path.normpath(path), storage=s.storage, cube_size=int(s.cube_size),
                         rotation=rotation, layout=layout, **kwargs)
 
@@ -342,9 +381,19 @@ def render_camera(depsgraph, width: int, height: int) -> CameraData:
     r = scene.render
     proj = cam.calc_matrix_camera(depsgraph, x=width, y=height,
                                   scale_x=r.pixel_aspect_x, scale_y=r.pixel_aspect_y)
-    view = cam.matrix_world.inverted()
-    return CameraData(view=np.array(view, dtype=np.float64), projection=np.array(proj, dtype=np.float64),
-                      width=width, height=height)
+    world = np.array(cam.matrix_world, dtype=np.float64)
+    axes = np.linalg.norm(world[:3, :3], axis=0)
+    if not np.isfinite(world).all() or not (axes.min() > 1e-8 * max(axes.max(), 1e-30)) \
+            or abs(np.linalg.det(world[:3, :3] / axes)) < 1e-6:
+        raise BridgeError(f"camera {cam.name!r} has a zero (or non-finite) scale; "
+                          "give it a non-zero scale on every axis")
+    # Blender renders with the camera's scale removed (Cycles transform_clear_scale, EEVEE
+    # normalize_m4): the view is the inverse of the column-normalised matrix (in mathutils'
+    # float32, as the viewport's view_matrix is).
+    view = np.array(cam.matrix_world.normalized().inverted(), dtype=np.float64)
+    if not np.isfinite(proj).all():
+        raise BridgeError(f"camera {cam.name!r} gives a non-finite projection (check its lens and clip range)")
+    return CameraData(view=view, projection=np.array(proj, dtype=np.float64), width=width, height=height)
 
 
 def viewport_camera(region_data, width: int, height: int) -> CameraData:
