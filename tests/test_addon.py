@@ -104,4 +104,4 @@ def test_old_files_get_their_probe_settings_on_the_world(addon, tmp_path):
     bpy.ops.wm.save_as_mainfile(filepath=path)
     bpy.ops.wm.open_mainfile(filepath=path)
     assert bpy.context.scene.world.hdribl.cube_size == 512
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.read_factory_settings()  # leave the default scene (with its camera) to later tests

@@ -5,7 +5,7 @@ its GPU resources between frames: probe cubes (:class:`ProbeCache`), mesh batche
 when a mesh's version changes), render targets (rebuilt only when the size changes).
 
 The passes of one frame (:meth:`Pipeline.render`, read it top to bottom):
-    meshes     upload changed meshes; the draw list (instance, batch, material)
+    meshes     upload changed meshes and the instances' matrices; the draw list
     probe      radiance cube; irradiance only when a drawn BRDF reads it (NEEDS_IRRADIANCE)
     scene      background from the cube, then meshes with depth             -> HDR (RGBA32F)
     post       exposure / bloom / vignette / tone mapping (gpu/post.py)     -> display (RGBA32F)
@@ -13,6 +13,7 @@ The passes of one frame (:meth:`Pipeline.render`, read it top to bottom):
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -27,7 +28,7 @@ BACKGROUND = sl.ShaderSpec(
     name="hdribl_background",
     sources=probe_gpu.PROBE_SOURCES + ("background_frag.glsl",),
     samplers=probe_gpu.PROBE_SAMPLERS,
-    push=(("MAT4", "inv_viewproj"), ("FLOAT", "bg_alpha")),
+    push=(("MAT4", "ray_basis"), ("FLOAT", "bg_alpha")),
 )
 
 OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n"
@@ -70,6 +71,41 @@ def material_of(inst, slot: int) -> MaterialData:
     return inst.materials[slot] if slot < len(inst.materials) else NO_MATERIAL
 
 
+def normal_matrix(model: np.ndarray) -> np.ndarray | None:
+    """4 x 4 with the inverse transpose of ``model``'s 3 x 3, or None when the instance is
+    degenerate: a non-finite matrix, or one that flattens the mesh (an axis scaled to 0, so
+    |det| of the column-normalised 3 x 3 below 1e-9; such a mesh covers no area and is not
+    drawn)."""
+    m = np.asarray(model, dtype=np.float64)
+    if not np.isfinite(m).all():
+        return None
+    a = m[:3, :3]
+    axes = np.linalg.norm(a, axis=0)
+    if not axes.min() > 1e-12 * max(axes.max(), 1e-300) or abs(np.linalg.det(a / axes)) < 1e-9:
+        return None
+    normal = np.eye(4)
+    normal[:3, :3] = np.linalg.inv(a).T
+    return normal if np.isfinite(normal).all() else None
+
+
+def check_camera(cam) -> None:
+    """ValueError (one line) for a camera the pipeline cannot render: a size outside 1 ..
+    max_texture_size(), a non-finite matrix, or a singular view (a camera scaled to 0)."""
+    w, h = int(cam.width), int(cam.height)
+    limit = max_texture_size()
+    if not (1 <= w <= limit and 1 <= h <= limit):
+        raise ValueError(f"frame size {w} x {h} is outside 1 .. {limit} (this GPU's texture limit) per side")
+    view, proj = np.asarray(cam.view, np.float64), np.asarray(cam.projection, np.float64)
+    if not (np.isfinite(view).all() and np.isfinite(proj).all()):
+        raise ValueError("the camera's view or projection matrix is not finite")
+    a = view[:3, :3]
+    axes = np.linalg.norm(a, axis=0)
+    if not axes.min() > 1e-12 * max(axes.max(), 1e-300) or abs(np.linalg.det(a / axes)) < 1e-9:
+        raise ValueError("the camera's view matrix is singular (a camera scaled to 0?)")
+    if not cam.is_orthographic and abs(np.linalg.det(proj[[0, 1, 3]][:, :3])) < 1e-300:
+        raise ValueError("the camera's projection has no field of view")
+
+
 def _gl_matrix(m: np.ndarray) -> list[float]:
     """Row-major numpy (4, 4) -> column-major flat list, as GLSL reads a mat4."""
     return [float(x) for x in np.asarray(m, dtype=np.float64).T.ravel()]
@@ -108,8 +144,17 @@ class _MeshBatches:
             self.ranges.append((slot, gpu.types.GPUBatch(type="TRIS", buf=vbo)))
 
 
+def max_texture_size() -> int:
+    """The GPU's largest texture side (gpu.capabilities.max_texture_size_get; 16384 on
+    llvmpipe): every render target is one texture of the frame's size."""
+    import gpu
+
+    return int(gpu.capabilities.max_texture_size_get())
+
+
 _SHARED_PROBES = []
 _SHARED_PIPELINES: dict = {}
+_LIVE_PIPELINES: "weakref.WeakSet[Pipeline]" = weakref.WeakSet()  # viewport sessions' too
 
 
 def shared_probe_cache() -> probe_gpu.ProbeCache:
@@ -131,11 +176,15 @@ def shared_pipeline(name: str) -> "Pipeline":
 
 
 def release_all() -> None:
-    """Free every cached GPU object (pipelines, probes, shaders, batches). Call it inside a GPU
-    context (e.g. hdribl_addon.headless.run_in_gpu_context) before a script exits, so Blender
-    does not report them as leaked."""
+    """Free every cached GPU object (pipelines, viewport sessions' included, probes, shaders,
+    batches). ``hdribl_addon.unregister`` calls it, also at process exit (hdribl_addon's atexit
+    handler), so no GPU object outlives Blender's GPU backend."""
     import gc
 
+    for p in list(_LIVE_PIPELINES):
+        p.release()
+    for cache in _SHARED_PROBES:
+        cache.clear()
     _SHARED_PIPELINES.clear()
     _SHARED_PROBES.clear()
     sl.release_caches()
@@ -152,6 +201,18 @@ class Pipeline:
         self._hdr = self._depth = self._fb = None
         self._ubos: list = []  # ObjectBlock uniform buffers, one per instance, reused across frames
         self.mesh_uploads = 0
+        _LIVE_PIPELINES.add(self)
+
+    def release(self) -> None:
+        """Drop every GPU object of this pipeline (release_all); the next frame rebuilds them
+        (the adaptation state of its post chain starts again)."""
+        self.display_texture = None
+        self.post = PostChain()
+        self._meshes.clear()
+        self._size = None
+        self._hdr = self._depth = self._fb = None
+        self._ubos.clear()
+        self.probes.clear()
 
     # --- resources ------------------------------------------------------------------------
     def _targets(self, w: int, h: int):
@@ -174,27 +235,21 @@ class Pipeline:
             if key not in frame.meshes:
                 del self._meshes[key]
 
-    def _draw_list(self, frame: FrameData) -> list:
-        """(instance, batch, material) of every draw of the scene pass, in order."""
-        draws = []
-        for inst in frame.instances:
-            batches = self._meshes.get(inst.mesh_key)
-            if batches is not None:
-                draws += [(inst, batch, material_of(inst, slot)) for slot, batch in batches.ranges]
-        return draws
-
     def _object_blocks(self, frame: FrameData) -> dict:
-        """The ObjectBlock (model and normal matrix) of every instance, by id(instance): one
-        GPUUniformBuf per instance slot, created when a frame has more instances than any
-        before it and updated in place otherwise."""
+        """The ObjectBlock (model and normal matrix) of every drawable instance, by
+        id(instance); a degenerate one (normal_matrix None: scaled to 0 on an axis, or not
+        finite) has none and is not drawn. One GPUUniformBuf per block, created when a frame
+        has more than any before it and updated in place otherwise."""
         import gpu
 
         out = {}
-        for i, inst in enumerate(frame.instances):
+        for inst in frame.instances:
             model = np.asarray(inst.matrix, dtype=np.float64)
-            normal = np.eye(4)
-            normal[:3, :3] = np.linalg.inv(model[:3, :3]).T
+            normal = normal_matrix(model)
+            if normal is None:
+                continue
             block = np.array(_gl_matrix(model) + _gl_matrix(normal), dtype=np.float32)
+            i = len(out)
             if i < len(self._ubos):
                 self._ubos[i].update(block)
             else:
@@ -202,11 +257,22 @@ class Pipeline:
             out[id(inst)] = self._ubos[i]
         return out
 
+    def _draw_list(self, frame: FrameData, blocks: dict) -> list:
+        """(instance, batch, material) of every draw of the scene pass, in order: each
+        material range of each instance that has a mesh and an ObjectBlock."""
+        draws = []
+        for inst in frame.instances:
+            batches = self._meshes.get(inst.mesh_key)
+            if batches is not None and id(inst) in blocks:
+                draws += [(inst, batch, material_of(inst, slot)) for slot, batch in batches.ranges]
+        return draws
+
     # --- passes ---------------------------------------------------------------------------
-    def _scene_pass(self, frame: FrameData, draws: list, probe_defines: tuple, samplers: dict,
-                    fb, w: int, h: int) -> None:
-        """Background from the probe, then every draw with depth, into ``fb``. ``samplers``:
-        the probe's textures by whether a shader reads the irradiance (GPUProbe.samplers)."""
+    def _scene_pass(self, frame: FrameData, draws: list, blocks: dict, probe_defines: tuple,
+                    samplers: dict, fb, w: int, h: int) -> None:
+        """Background from the probe, then every draw with depth, into ``fb``. ``blocks``: the
+        instances' ObjectBlocks (:meth:`_object_blocks`); ``samplers``: the probe's textures by
+        whether a shader reads the irradiance (GPUProbe.samplers)."""
         import gpu
 
         # what the shaders read, prepared on the CPU first
@@ -216,10 +282,10 @@ class Pipeline:
             cam_pos = list(-cam.view[2, :3] / np.linalg.norm(cam.view[2, :3])) + [0.0]
         else:
             cam_pos = list(cam.position) + [1.0]
-        background = {"inv_viewproj": _gl_matrix(np.linalg.inv(viewproj)),
-                      "bg_alpha": 0.0 if frame.transparent_background else 1.0}
+        basis = np.zeros((4, 4))
+        basis[:3, :3] = cam.ray_basis()
+        background = {"ray_basis": _gl_matrix(basis), "bg_alpha": 0.0 if frame.transparent_background else 1.0}
         vp = _gl_matrix(viewproj)
-        blocks = self._object_blocks(frame)
         specs = [mesh_spec(mat, probe_defines) for _inst, _batch, mat in draws]
         bg_spec = replace(BACKGROUND, defines=BACKGROUND.defines + probe_defines)
         bg, *shaders = [sl.shader(spec) for spec in [bg_spec] + specs]  # compiled once per process
@@ -250,9 +316,11 @@ class Pipeline:
         (stats['pass_ms']; the post chain's own passes are in stats['post'])."""
         clock = PassClock()
         w, h = int(frame.camera.width), int(frame.camera.height)
-        with clock("meshes"):  # upload the meshes that changed; what the scene pass draws
+        check_camera(frame.camera)
+        with clock("meshes"):  # upload the meshes that changed, the instances' matrices; the draws
             self._sync_meshes(frame)
-            draws = self._draw_list(frame)
+            blocks = self._object_blocks(frame)
+            draws = self._draw_list(frame, blocks)
         needs_irradiance = any(mat.brdf in NEEDS_IRRADIANCE for _inst, _batch, mat in draws)
         with clock("probe"):  # the radiance cube; the irradiance only if a visible BRDF reads it
             probe = self.probes.get(frame.probe)
@@ -261,7 +329,7 @@ class Pipeline:
             samplers = {False: probe.samplers(), True: probe.samplers(True) if needs_irradiance else None}
         with clock("scene"):  # background, then meshes with depth -> HDR (RGBA32F)
             hdr, fb = self._targets(w, h)
-            self._scene_pass(frame, draws, probe.defines, samplers, fb, w, h)
+            self._scene_pass(frame, draws, blocks, probe.defines, samplers, fb, w, h)
         with clock("post"):  # exposure, bloom, vignette, tone mapping -> display (gpu/post.py)
             display, post_stats = self.post.run(hdr, frame.post, frame.dt)
             self.display_texture = display

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 from ..core import bloom as core_bloom
 from ..core import exposure as core_exposure
 from ..core.luminance import LumStats
-from ..core.post_settings import PostSettings
+from ..core.post_settings import STOPS_LIMIT, PostSettings, clamped
 from ..core import luminance as core_luminance
 from . import post_reduce
 from . import shader_lib as sl
@@ -71,10 +71,16 @@ class PostStats:
     bloom_energy: float | None = None  # mean scene-linear luminance added by the bloom
     adapting: bool = False  # exposure still moving (viewport: keep redrawing)
     passes: list = field(default_factory=list)  # passes that ran, in order
+    notes: list = field(default_factory=list)  # settings that were NaN and replaced (clamped())
     reduction: str = ""
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+def _clamp_stops(stops: float) -> float:
+    """Automatic + compensation can reach 2 x STOPS_LIMIT: clamp the sum (NaN -> 0)."""
+    return min(max(stops, -STOPS_LIMIT), STOPS_LIMIT) if stops == stops else 0.0
 
 
 class PostChain:
@@ -110,9 +116,9 @@ class PostChain:
         ``dt``: seconds since this view's previous frame (0 = first frame / still render:
         the exposure jumps to its target). Returns (display texture RGBA32F, PostStats).
         """
-        s = settings
+        s, notes = clamped(settings)  # core/post_settings.py RANGES: no overflow, no NaN
         dt = float(dt) if math.isfinite(dt) else 0.0
-        stats = PostStats(reduction=self.reduction.variant)
+        stats = PostStats(reduction=self.reduction.variant, notes=notes)
         clock = PassClock(self.sync_timing)
         auto = s.exposure_mode == "AUTO"
         lum = hist = None
@@ -143,7 +149,7 @@ class PostChain:
         """(linear exposure, Lw_ref for the bloom threshold); fills the exposure statistics."""
         if lum is None:  # MANUAL: a fixed exposure; AUTO starts at its target next time
             self.adaptation = core_exposure.Adaptation()
-            stats.exposure_stops = float(s.exposure)
+            stats.exposure_stops = _clamp_stops(float(s.exposure))
             stats.exposure = 2.0 ** stats.exposure_stops
             return stats.exposure, s.key_base / stats.exposure
         stats.frame_lmin, stats.frame_lmax = lum.lmin, lum.lmax
@@ -154,7 +160,7 @@ class PostChain:
             stats.adapting = self.adaptation.adapting(s.adapt_delay)
         else:
             stops = self.adaptation.reset(target)
-        stats.exposure_stops = stops + float(s.exposure)
+        stats.exposure_stops = _clamp_stops(stops + float(s.exposure))
         stats.exposure = 2.0 ** stats.exposure_stops
         stats.alpha, stats.target_stops = alpha, target
         stats.lmin, stats.lmax, stats.lw = st.lmin, st.lmax, st.log_avg

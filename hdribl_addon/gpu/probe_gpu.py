@@ -193,7 +193,7 @@ class GPUProbe:
 
 
 class ProbeCache:
-    """Built probes by request; ``conversions`` counts the cubes actually built on the GPU,
+    """Built probes by request and file content; ``conversions`` counts the cubes actually built on the GPU,
     ``decodes`` the probe files actually decoded (not found in the disk cache either)."""
 
     def __init__(self, capacity: int = 4):
@@ -208,16 +208,26 @@ class ProbeCache:
         self._items[request] = probe
 
     def get(self, request: ProbeRequest) -> GPUProbe:
+        """The built probe of ``request``, rebuilt when the file's content changed since it was
+        built (keyed on the request and the content hash, core/probe_store.py content_hash)."""
         hit = self._items.pop(request, None)
+        digest = probe_store.content_hash(request.path, request.layout)
+        if hit is not None and getattr(hit, "content_digest", digest) != digest:
+            hit = None  # the file was rewritten (or removed) since: read it again
         if hit is None:
             image, decoded = probe_store.load(request.path, request.layout, int(request.cube_size))
             self.decodes += int(decoded)
             hit = GPUProbe(image, request)
+            hit.content_digest = digest
             self.conversions += 1
         self._items[request] = hit  # most recently used last
         while len(self._items) > self.capacity:
             self._items.pop(next(iter(self._items)))
         return hit
+
+    def clear(self) -> None:
+        """Drop every built probe (their GPU textures); pipeline.release_all."""
+        self._items.clear()
 
 
 def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_filter: bool = False) -> np.ndarray:

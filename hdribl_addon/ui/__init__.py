@@ -6,6 +6,7 @@ from __future__ import annotations
 import bpy
 
 from .. import frames
+from .. import scene as bridge
 
 ENGINE = "HDRIBL"
 
@@ -51,11 +52,15 @@ class WORLD_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
         if context.world is None:
             layout.label(text="No World: lit by the shipped default probe", icon="INFO")
             layout.template_ID(context.scene, "world", new="world.new")
+            for w in bridge.scene_warnings(context.scene):
+                layout.label(text=w, icon="ERROR")
             return
         s = context.world.hdribl
         layout.prop(s, "probe")
         if not s.probe:
             layout.label(text="Empty: the World's Environment Texture, else the default probe", icon="INFO")
+        for w in bridge.scene_warnings(context.scene):
+            layout.label(text=w, icon="ERROR")
         _props(layout, s, ("probe_layout", "probe_rotation"))
         _props(layout.column(), s, ("storage", "cube_size", "irradiance"))
         last = _last_frame(context.scene)
