@@ -275,19 +275,19 @@ class Pipeline:
         whether a shader reads the irradiance (GPUProbe.samplers)."""
         import gpu
 
-        # what the shaders read, prepared on the CPU first
+        # what the shaders read, prepared on the CPU first (matrices as numpy (4, 4): bind_inputs
+        # sends them column-major)
+        specs = [mesh_spec(mat, probe_defines) for _inst, _batch, mat in draws]
+        bg_spec = replace(BACKGROUND, defines=BACKGROUND.defines + probe_defines)
         cam = frame.camera
-        viewproj = cam.projection @ cam.view
+        vp = cam.projection @ cam.view
         if cam.is_orthographic:  # parallel rays: pass the view direction, w = 0
             cam_pos = list(-cam.view[2, :3] / np.linalg.norm(cam.view[2, :3])) + [0.0]
         else:
             cam_pos = list(cam.position) + [1.0]
         basis = np.zeros((4, 4))
         basis[:3, :3] = cam.ray_basis()
-        background = {"ray_basis": _gl_matrix(basis), "bg_alpha": 0.0 if frame.transparent_background else 1.0}
-        vp = _gl_matrix(viewproj)
-        specs = [mesh_spec(mat, probe_defines) for _inst, _batch, mat in draws]
-        bg_spec = replace(BACKGROUND, defines=BACKGROUND.defines + probe_defines)
+        background = {"ray_basis": basis, "bg_alpha": 0.0 if frame.transparent_background else 1.0}
         bg, *shaders = [sl.shader(spec) for spec in [bg_spec] + specs]  # compiled once per process
 
         with fb.bind():

@@ -172,10 +172,15 @@ def draw_fullscreen(sh, framebuffer, width: int, height: int, bind=None) -> None
 def bind_inputs(sh, samplers: dict, floats: dict | None = None) -> None:
     """Set the textures ``samplers`` (name -> GPUTexture), then the float push constants
     ``floats`` (name -> value) of the bound shader ``sh``: samplers first, as Blender 5.1+
-    needs (:func:`_check_bindable`). An unknown push constant raises ValueError."""
+    needs (:func:`_check_bindable`). A numpy (4, 4) value is a row-major matrix, sent
+    column-major as GLSL reads a mat4. An unknown push constant raises ValueError."""
+    import numpy as np
+
     for name, tex in samplers.items():
         sh.uniform_sampler(name, tex)
     for name, value in (floats or {}).items():
+        if isinstance(value, np.ndarray) and value.shape == (4, 4):
+            value = [float(x) for x in np.asarray(value, np.float64).T.ravel()]
         sh.uniform_float(name, value)
 
 
