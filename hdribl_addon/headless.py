@@ -11,6 +11,7 @@ from __future__ import annotations
 import bpy
 
 _job: dict = {}
+_exit_hook: list = []
 
 
 class HDRIBL_GPUContextEngine(bpy.types.RenderEngine):
@@ -28,6 +29,7 @@ class HDRIBL_GPUContextEngine(bpy.types.RenderEngine):
 def run_in_gpu_context(fn, *args, **kwargs):
     if not HDRIBL_GPUContextEngine.is_registered:
         bpy.utils.register_class(HDRIBL_GPUContextEngine)
+        _unregister_at_exit()
     scene = bpy.context.scene
     r = scene.render
     old = r.engine, r.resolution_x, r.resolution_y, r.resolution_percentage
@@ -43,6 +45,17 @@ def run_in_gpu_context(fn, *args, **kwargs):
     if "error" in _job:
         raise _job.pop("error")
     return _job.pop("result", None)
+
+
+def _unregister_at_exit() -> None:
+    """A RenderEngine class still registered when the process exits makes Blender 4.5 report
+    leaked memory and hang, and 5.0 crash (docs/platform.md, "Clean exit"): unregister it first.
+    Python runs atexit handlers last-registered first, so this runs before bpy's own."""
+    import atexit
+
+    if not _exit_hook:
+        atexit.register(unregister)
+        _exit_hook.append(unregister)
 
 
 def unregister() -> None:
