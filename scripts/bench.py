@@ -26,6 +26,8 @@ for _p in (ROOT, os.path.join(ROOT, "scripts")):
 
 import numpy as np  # noqa: E402
 
+from hdribl_addon import compat  # noqa: E402
+
 CASES: dict = {}
 OPT_IN: set = set()  # slow cases, run only when named with --case
 
@@ -390,8 +392,7 @@ def eevee_baseline(ctx):
         scene.render.engine = engine
         return ctx.time(lambda: bpy.ops.render.render(), n)[0]
 
-    engines = [e.identifier for e in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items]
-    eevee_id = "BLENDER_EEVEE" if "BLENDER_EEVEE" in engines else "BLENDER_EEVEE_NEXT"
+    eevee_id = compat.eevee_engine_id()
     scene.eevee.taa_render_samples = 1
     eevee_ms = timed(eevee_id)
     hdribl_ms = timed("HDRIBL")

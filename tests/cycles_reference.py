@@ -42,6 +42,7 @@ _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if _ROOT not in sys.path:          # run as a script: python tests/cycles_reference.py
     sys.path.insert(0, _ROOT)
 
+from hdribl_addon import compat  # noqa: E402
 from hdribl_addon.core.oiio import oiio  # noqa: E402
 
 SCENE_NAME = "hdribl_cycles_reference"
@@ -64,7 +65,7 @@ def _settings(scene):
         (r, "use_file_extension"),
         (scene.view_settings, "view_transform"), (scene.view_settings, "look"),
         (scene.view_settings, "exposure"), (scene.view_settings, "gamma"),
-        (im, "media_type"), (im, "file_format"), (im, "color_depth"), (im, "color_mode"),
+        *((im, name) for name in compat.image_format_fields()), (im, "color_depth"), (im, "color_mode"),
         (im, "exr_codec"),
     ]
 
@@ -131,8 +132,7 @@ def render_cycles_reference(scene, samples: int, width: int, height: int,
             scene.view_settings.look = "None"
             scene.view_settings.exposure = 0.0
             scene.view_settings.gamma = 1.0
-            im.media_type = "IMAGE"
-            im.file_format = "OPEN_EXR"
+            compat.set_image_format(im, "OPEN_EXR")
             im.color_depth = "32"
             im.color_mode = "RGBA"
             im.exr_codec = "ZIP"

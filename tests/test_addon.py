@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import bpy
+import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -59,8 +60,11 @@ def test_extension_validates_builds_and_installs(tmp_path):
     assert "blender_manifest.toml" in names and "__init__.py" in names
     assert "hdribl_addon/engine.py" in names and any(n.startswith("hdribl_addon/shaders/") for n in names)
     assert not any(n.startswith(("tests/", ".venv/", ".git/", "scripts/")) or "__pycache__" in n for n in names)
-    # install + enable in a fresh Blender process with its own user folders
-    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
+    # install + enable in a fresh Blender process with its own user folders, render with the
+    # installed engine and exit without disabling it (Blender disables it at exit itself)
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"),
+               HDRIBL_CACHE_DIR=str(tmp_path / "cache"))
+    png = str(tmp_path / "installed.png")
     script = f"""
 import bpy, sys
 repo = bpy.context.preferences.extensions.repos.new(name="hdribl_test", module="hdribl_test",
@@ -71,8 +75,22 @@ ok = "bl_ext.hdribl_test.hdribl" in {{m.__name__ for m in addon_utils.modules()}
      addon_utils.check("bl_ext.hdribl_test.hdribl")[1]
 engines = {{getattr(c, "bl_idname", "") for c in bpy.types.RenderEngine.__subclasses__()}}
 print("ENABLED", ok, "HDRIBL" in engines, hasattr(bpy.types.Scene, "hdribl"))
-sys.exit(0 if ok and "HDRIBL" in engines else 3)
+if not (ok and "HDRIBL" in engines):
+    sys.exit(3)
+scene = bpy.context.scene
+scene.render.engine = "HDRIBL"
+scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 32, 24, 100
+scene.hdribl.cube_size = 32
+scene.render.filepath = {png!r}
+bpy.ops.render.render(write_still=True)
+print("RENDERED")
 """
     r = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    assert "ENABLED True True True" in r.stdout
+    assert "ENABLED True True True" in r.stdout and "RENDERED" in r.stdout
+    assert "Not freed memory" not in r.stdout + r.stderr
+    from hdribl_addon.core.oiio import oiio
+
+    img = oiio().ImageBuf(png).get_pixels()
+    # the installed engine drew the shipped default probe: a finite, non-black image
+    assert img.shape == (24, 32, 4) and np.isfinite(img).all() and img[..., :3].mean() > 0.05
