@@ -1,0 +1,233 @@
+"""Mutation check: does the test suite catch realistic bugs?
+
+    .venv/bin/python scripts/mutate.py [--list] [--only NAME ...] [--timeout S] [--keep]
+
+Copies the repository (without .git, .venv, caches and outputs) to a scratch folder once, then
+for each mutant of the curated list below, one at a time: applies one textual replacement to
+one file of the copy (the pattern must occur exactly once, else the script stops with an
+error, so the list stays in step with the code), runs the test files that cover that code
+with ``pytest -x -q`` and a timeout, and restores the file. A mutant is *killed* when the
+tests fail (or time out). The kill table ends with the line ``N/M mutants killed``; the exit
+status is 1 if any mutant survives, 2 if the list no longer matches the code.
+
+Each mutant runs with a fresh, empty probe disk cache (HDRIBL_CACHE_DIR), so a cube converted
+by unmutated code is never reused. Add a mutant whenever a bug is found; where one survives,
+the tests need strengthening, not the list shortening.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+IGNORE = shutil.ignore_patterns(".git", ".venv", "__pycache__", ".pytest_cache", "out", "dist", "*.pyc")
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    path: str  # relative to the repository root
+    old: str  # must occur exactly once in the file
+    new: str
+    tests: tuple[str, ...]  # test files (fastest killer first: -x stops at the first failure)
+    why: str
+
+
+A = "hdribl_addon/"
+S = A + "shaders/"
+MUTANTS = [
+    # --- exposure (eq. 3 / eq. 4): core, used by the GPU chain ---------------------------------
+    Mutant("eq3_4^r_to_2^r", A + "core/exposure.py", "return float(key_base) * 4.0 ** r",
+           "return float(key_base) * 2.0 ** r", ("tests/test_hdr_core.py",), "eq. 3 with the wrong base"),
+    Mutant("eq4_alpha_times_lw", A + "core/exposure.py",
+           "math.log2(max(alpha, 1e-30) / max(stats.log_avg, 1e-30))",
+           "math.log2(max(alpha, 1e-30) * max(stats.log_avg, 1e-30))", ("tests/test_hdr_core.py",),
+           "eq. 4 as alpha * Lw"),
+    # --- RGBE --------------------------------------------------------------------------------------
+    Mutant("rgbe_naive_filter_glsl", S + "probe_sample.glsl",
+           "#if defined(PROBE_RGBE_NAIVE_FILTER) && defined(PROBE_RGBE)", "#if defined(PROBE_RGBE)",
+           ("tests/test_probe_rgbe.py",), "hardware-filtered encoded RGBE texels in the engine"),
+    Mutant("rgbe_decode_no_half_glsl", S + "rgbe.glsl",
+           "return (q.rgb + 0.5) * ldexp(1.0, int(q.a) - 128 - RGBE_BITS);",
+           "return q.rgb * ldexp(1.0, int(q.a) - 128 - RGBE_BITS);", ("tests/test_probe_rgbe.py",),
+           "RGBE decoder without the +0.5 centring (GPU)"),
+    Mutant("rgbe_decode_no_half_core", A + "core/rgbe.py", "np.where(E > 0.0, (q[..., :3] + 0.5) * f, 0.0)",
+           "np.where(E > 0.0, q[..., :3] * f, 0.0)", ("tests/test_probe_rgbe.py",),
+           "RGBE decoder without the +0.5 centring (fp64)"),
+    Mutant("rgbe_bias_136_glsl", S + "rgbe.glsl", "return vec4(m, float(e + 128));",
+           "return vec4(m, float(e + 136));", ("tests/test_probe_rgbe.py",),
+           "encoder stores the exponent with bias 136 instead of 128 (GPU)"),
+    Mutant("rgbe_bias_136_core", A + "core/rgbe.py", "(e + 128.0)[..., None]", "(e + 136.0)[..., None]",
+           ("tests/test_probe_rgbe.py",), "encoder bias 136 instead of 128 (fp64)"),
+    # --- cube maps and directions ------------------------------------------------------------------
+    Mutant("latlong_half_texel_glsl", S + "cube_from_latlong_frag.glsl", "vec2 xy = uv * vec2(size) - 0.5;",
+           "vec2 xy = uv * vec2(size);", ("tests/test_slice_gpu.py", "tests/test_materials_cycles.py"),
+           "half-texel shift in the latlong -> cube build"),
+    Mutant("latlong_half_texel_core", A + "core/cubemap.py", "    x = u * w - 0.5\n", "    x = u * w\n",
+           ("tests/test_probe_layouts.py", "tests/test_slice_gpu.py"), "half-texel shift in the fp64 latlong lookup"),
+    Mutant("axis_flip_latlong_core", A + "core/cubemap.py",
+           "u = 0.5 - np.arctan2(d[..., 1], d[..., 0]) / (2.0 * np.pi)",
+           "u = 0.5 - np.arctan2(-d[..., 1], d[..., 0]) / (2.0 * np.pi)",
+           ("tests/test_probe_layouts.py", "tests/test_slice_gpu.py"), "mirrored longitude (y flipped, fp64)"),
+    Mutant("axis_flip_cube_face_glsl", S + "cube_common.glsl", "if (face == 2) return vec3(c.x, 1.0, c.y);",
+           "if (face == 2) return vec3(c.x, 1.0, -c.y);", ("tests/test_slice_gpu.py",),
+           "the +Y cube face built upside down"),
+    Mutant("probe_rotation_sign_glsl", S + "cube_from_latlong_frag.glsl",
+           "float u = 0.5 - (atan(d.y, d.x) + rotation) / (2.0 * M_PI);",
+           "float u = 0.5 - (atan(d.y, d.x) - rotation) / (2.0 * M_PI);",
+           ("tests/test_probe_irradiance.py", "tests/test_engine.py"), "probe rotation in the wrong direction"),
+    # --- materials ---------------------------------------------------------------------------------
+    Mutant("porcelain_drops_1-F_glsl", S + "brdf.glsl",
+           "return (1.0 - f) * base + f * probe_radiance(reflect(v, n));",
+           "return base + f * probe_radiance(reflect(v, n));", ("tests/test_materials_gpu.py",),
+           "porcelain without the coat's transmittance 1 - F (GPU)"),
+    Mutant("porcelain_drops_1-F_core", A + "core/brdf.py",
+           "return (1.0 - f) * base + f * radiance(fresnel.reflect(v, n)), f[..., 0]",
+           "return base + f * radiance(fresnel.reflect(v, n)), f[..., 0]", ("tests/test_materials_core.py",),
+           "porcelain without 1 - F (fp64)"),
+    Mutant("schlick_power_4_glsl", S + "brdf.glsl", "return f0 + (1.0 - f0) * m2 * m2 * m;",
+           "return f0 + (1.0 - f0) * m2 * m2;", ("tests/test_materials_gpu.py",), "Schlick with (1 - c)^4"),
+    Mutant("glass_eta_inverted_glsl", S + "brdf.glsl", "float eta = n1 / n2;", "float eta = n2 / n1;",
+           ("tests/test_materials_gpu.py",), "refraction with the inverted index ratio"),
+    Mutant("diffuse_no_1/pi_glsl", S + "brdf.glsl", "return color.rgb * probe_irradiance(n) * (1.0 / M_PI);",
+           "return color.rgb * probe_irradiance(n);", ("tests/test_materials_gpu.py",),
+           "Lambert without 1/pi"),
+    Mutant("srgb_gamma_2.2", A + "core/probe_io.py", "((np.maximum(c, 0.0) + 0.055) / 1.055) ** 2.4",
+           "((np.maximum(c, 0.0) + 0.055) / 1.055) ** 2.2", ("tests/test_probe_hard.py",),
+           "wrong sRGB decoding curve for 8-bit probes"),
+    # --- irradiance --------------------------------------------------------------------------------
+    Mutant("sh_c5_bare", A + "core/sh.py", "C4 * L[0] - C5 * L[6]", "C4 * L[0] - C5",
+           ("tests/test_probe_irradiance.py",), "R&H eq. 13 subtracting a bare c5"),
+    Mutant("sh_y20_constant_glsl", S + "probe_irradiance.glsl", "(0.31539156525252005 * (3.0 * z * z - 1.0))",
+           "(0.31539156525252005 * (3.0 * z * z))", ("tests/test_probe_irradiance.py",),
+           "Y20 without its -1 (GPU SH9)"),
+    Mutant("convolution_abs_cosine", A + "core/irradiance.py", "np.maximum(cos, 0.0, out=cos)",
+           "np.abs(cos, out=cos)", ("tests/test_probe_irradiance.py",),
+           "irradiance with |n.w| instead of the clamped cosine"),
+    # --- post chain --------------------------------------------------------------------------------
+    Mutant("bloom_levels_off_by_one", A + "gpu/post.py",
+           "nlev = min(max(int(s.bloom_levels), 1), MAX_BLOOM_LEVELS) if s.use_bloom else 0",
+           "nlev = min(max(int(s.bloom_levels) - 1, 1), MAX_BLOOM_LEVELS) if s.use_bloom else 0",
+           ("tests/test_hdr_gpu.py",), "one bloom level too few"),
+    Mutant("bloom_level_weight_shift", A + "gpu/post.py", "self.bloom.up(k, wts[k], wts[-1]",
+           "self.bloom.up(k, wts[k + 1], wts[-1]", ("tests/test_hdr_gpu.py",), "per-level weights off by one level"),
+    Mutant("binomial_row_off_by_one", A + "core/bloom.py", "w = np.array([math.comb(n, i) for i in range(n + 1)]",
+           "w = np.array([math.comb(n + 1, i) for i in range(n + 1)]", ("tests/test_hdr_core.py",),
+           "binomial weights from the wrong row of Pascal's triangle"),
+    Mutant("blur_tap_shift_glsl", S + "post_bloom_blur_frag.glsl", "ivec2 q = clamp(p + d * (i - r), ivec2(0), size - 1);",
+           "ivec2 q = clamp(p + d * (i - r + 1), ivec2(0), size - 1);", ("tests/test_hdr_gpu.py",),
+           "blur kernel off-centre by one tap"),
+    Mutant("karis_unexposed_luma_glsl", S + "post_bloom_prefilter_frag.glsl",
+           "float w = 1.0 / (1.0 + luminance(b) * exposure);", "float w = 1.0 / (1.0 + luminance(b));",
+           ("tests/test_hdr_gpu.py",), "Karis weights on the unexposed colour"),
+    Mutant("luminance_weights_swapped_glsl", S + "post_common.glsl", "return dot(c, vec3(0.2126, 0.7152, 0.0722));",
+           "return dot(c, vec3(0.0722, 0.7152, 0.2126));", ("tests/test_hdr_gpu.py",),
+           "Rec. 709 luminance with R and B swapped"),
+    Mutant("log_average_without_delta_glsl", S + "post_common.glsl", "return vec4(log(LUM_DELTA + l),",
+           "return vec4(log(max(l, 1e-30)),", ("tests/test_hdr_gpu.py",), "log-average without delta"),
+    Mutant("reinhard_luminance_times_L_glsl", S + "post_tonemap_frag.glsl",
+           "c *= l > 0.0 ? 1.0 / (l + 1.0) : 0.0;", "c *= l > 0.0 ? l / (l + 1.0) : 0.0;",
+           ("tests/test_hdr_gpu.py",), "eq. 1 scaling the colour by L/(L+1) instead of 1/(L+1)"),
+    # --- engine ------------------------------------------------------------------------------------
+    Mutant("viewport_skips_bloom_and_auto_exposure", A + "engine.py",
+           "        self.meshes = data.meshes\n",
+           "        self.meshes = data.meshes\n        import dataclasses\n"
+           "        data = dataclasses.replace(data, post=dataclasses.replace(data.post, use_bloom=False,"
+           " exposure_mode='MANUAL'))\n", ("tests/test_viewport.py",),
+           "the viewport leaves out bloom and automatic exposure"),
+]
+
+
+def apply(text: str, m: Mutant) -> str:
+    n = text.count(m.old)
+    if n != 1:
+        raise LookupError(f"{m.name}: pattern found {n} times in {m.path} (must be exactly once): {m.old!r}")
+    return text.replace(m.old, m.new)
+
+
+def run_mutant(scratch: str, m: Mutant, timeout: float) -> tuple[str, float, str]:
+    """('killed' | 'timeout' | 'SURVIVED', seconds, the failing test or '')."""
+    path = os.path.join(scratch, m.path)
+    with open(path, encoding="utf-8") as f:
+        original = f.read()
+    mutated = apply(original, m)
+    env = dict(os.environ, HDRIBL_CACHE_DIR=tempfile.mkdtemp(prefix="hdribl_mut_cache_"),
+               PYTHONDONTWRITEBYTECODE="1")
+    t0 = time.perf_counter()
+    try:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(mutated)
+        try:
+            r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *m.tests],
+                               cwd=scratch, env=env, capture_output=True, text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return "timeout", time.perf_counter() - t0, ""
+    finally:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(original)
+        shutil.rmtree(env["HDRIBL_CACHE_DIR"], ignore_errors=True)
+    secs = time.perf_counter() - t0
+    if r.returncode == 0:
+        return "SURVIVED", secs, ""
+    failed = [line.split(" ", 1)[1].split(" - ")[0] for line in r.stdout.splitlines()
+              if line.startswith(("FAILED ", "ERROR "))]
+    return "killed", secs, failed[0] if failed else f"pytest status {r.returncode}"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="mutate.py", description="Run the curated mutants against the tests.")
+    p.add_argument("--list", action="store_true", help="list the mutants and exit")
+    p.add_argument("--only", nargs="+", metavar="NAME", help="run only these mutants")
+    p.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant (default 600)")
+    p.add_argument("--keep", action="store_true", help="keep the scratch copy")
+    a = p.parse_args(argv)
+    mutants = [m for m in MUTANTS if not a.only or m.name in a.only]
+    if a.only and len(mutants) != len(set(a.only)):
+        p.error(f"unknown mutant in {a.only}")
+    # every pattern must match exactly once in the real tree before anything runs
+    for m in MUTANTS:
+        with open(os.path.join(ROOT, m.path), encoding="utf-8") as f:
+            try:
+                apply(f.read(), m)
+            except LookupError as exc:
+                print(f"mutate.py: error: {exc}", file=sys.stderr)
+                return 2
+    if a.list:
+        for m in mutants:
+            print(f"{m.name:42s} {m.path:45s} {m.why}")
+        return 0
+    t_all = time.perf_counter()
+    scratch = tempfile.mkdtemp(prefix="hdribl_mutate_")
+    tree = os.path.join(scratch, "repo")
+    shutil.copytree(ROOT, tree, ignore=IGNORE, symlinks=True)
+    rows = []
+    try:
+        for m in mutants:
+            status, secs, test = run_mutant(tree, m, a.timeout)
+            rows.append((m, status, secs, test))
+            print(f"  {status:8s} {secs:6.1f} s  {m.name}  {test}", flush=True)
+    finally:
+        if a.keep:
+            print(f"scratch copy kept in {tree}")
+        else:
+            shutil.rmtree(scratch, ignore_errors=True)
+    total = time.perf_counter() - t_all
+    w = max(len(m.name) for m, *_ in rows)
+    print()
+    print(f"{'mutant':{w}s}  {'file':44s}  {'result':8s}  {'time':>7s}  killed by")
+    for m, status, secs, test in rows:
+        print(f"{m.name:{w}s}  {m.path:44s}  {status:8s}  {secs:6.1f}s  {test}")
+    killed = sum(1 for _, status, *_ in rows if status != "SURVIVED")
+    print(f"total {total:.0f} s")
+    print(f"{killed}/{len(rows)} mutants killed")
+    return 0 if killed == len(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
