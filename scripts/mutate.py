@@ -49,6 +49,13 @@ MUTANTS = [
            "math.log2(max(alpha, 1e-30) / max(stats.log_avg, 1e-30))",
            "math.log2(max(alpha, 1e-30) * max(stats.log_avg, 1e-30))", ("tests/test_hdr_core.py",),
            "eq. 4 as alpha * Lw"),
+    # the same two, against the GPU chain's tests alone (their reference is worked out in the test)
+    Mutant("eq3_4^r_to_2^r_gpu_tests", A + "core/exposure.py", "return float(key_base) * 4.0 ** r",
+           "return float(key_base) * 2.0 ** r", ("tests/test_hdr_gpu.py",), "eq. 3 base, seen by the GPU tests"),
+    Mutant("eq4_alpha_times_lw_gpu_tests", A + "core/exposure.py",
+           "math.log2(max(alpha, 1e-30) / max(stats.log_avg, 1e-30))",
+           "math.log2(max(alpha, 1e-30) * max(stats.log_avg, 1e-30))", ("tests/test_hdr_gpu.py",),
+           "eq. 4 as alpha * Lw, seen by the GPU tests"),
     # --- RGBE --------------------------------------------------------------------------------------
     Mutant("rgbe_naive_filter_glsl", S + "probe_sample.glsl",
            "#if defined(PROBE_RGBE_NAIVE_FILTER) && defined(PROBE_RGBE)", "#if defined(PROBE_RGBE)",

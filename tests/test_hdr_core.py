@@ -43,10 +43,37 @@ def test_auto_key_eq3():
     assert exposure.auto_key(1.0 + 1e-5, 0.999, 1.0, 1.2) <= 4.8
 
 
+# eq. (3) and (4) worked by hand (log2 values chosen exact):
+#   Lw, Lmin, Lmax, base -> r = (2 lg Lw - lg Lmin - lg Lmax) / (lg Lmax - lg Lmin), alpha, alpha / Lw
+#   4, 1, 64, 1.2        -> r = (4 - 0 - 6) / 6 = -1/3, alpha = 1.2 * 2^(-2/3) = 0.75595263, 0.18898816
+#   8, 1/2, 32, 1.2      -> r = (6 + 1 - 5) / 6 = 1/3,  alpha = 1.2 * 2^(2/3)  = 1.90488126, 0.23811016
+#   1/4, 2^-10, 1, 1.2   -> r = (-4 + 10 - 0) / 10 = 0.6, alpha = 1.2 * 2^1.2  = 2.75687605, 11.0275042
+#   1/4, 2^-10, 1, 0.18  -> same r, alpha = 0.18 * 2^1.2 = 0.41353141, 1.65412563
+EQ34_CASES = [
+    (4.0, 1.0, 64.0, 1.2, 0.75595263, 0.18898816),
+    (8.0, 0.5, 32.0, 1.2, 1.90488126, 0.23811016),
+    (0.25, 2.0 ** -10, 1.0, 1.2, 2.75687605, 11.0275042),
+    (0.25, 2.0 ** -10, 1.0, 0.18, 0.41353141, 1.65412563),
+]
+
+
+@pytest.mark.parametrize("lw,lmin,lmax,base,alpha,exp_lin", EQ34_CASES)
+def test_eq3_eq4_closed_form_cases(lw, lmin, lmax, base, alpha, exp_lin):
+    """Hand-computed cases with Lw != 1, so 4^r vs 2^r and alpha / Lw vs alpha * Lw differ."""
+    # the literals carry 8-9 significant digits: rel 1e-7 is their rounding, fp64 adds ~1e-16
+    assert exposure.auto_key(lw, lmin, lmax, base) == pytest.approx(alpha, rel=1e-7)
+    a, stops = exposure.target_exposure(luminance.LumStats(lmin, lmax, lw, 10, 0), base, -10, 10)
+    assert a == pytest.approx(alpha, rel=1e-7)
+    assert 2.0 ** stops == pytest.approx(exp_lin, rel=1e-7)
+
+
 def test_target_exposure_eq4_and_clamp():
     st = luminance.LumStats(0.01, 100.0, 1.0, 10, 0)
     alpha, stops = exposure.target_exposure(st, 1.2, -10, 10)
     assert 2.0 ** stops == pytest.approx(alpha / 1.0)
+    # clamped at both ends: Lw = 1e-4 wants log2(1.2 / 1e-4) = 13.55 stops, Lw = 1e4 -13.29
+    assert exposure.target_exposure(luminance.LumStats(1e-4, 1e-4, 1e-4, 1, 0), 1.2, -10, 10)[1] == 10.0
+    assert exposure.target_exposure(luminance.LumStats(1e4, 1e4, 1e4, 1, 0), 1.2, -10, 10)[1] == -10.0
     st = luminance.LumStats(luminance.DELTA, luminance.DELTA, luminance.DELTA, 0, 10)
     assert exposure.target_exposure(st, 1.2, -4, 6)[1] == 6.0
 
@@ -115,8 +142,12 @@ def test_adaptation_first_frame_and_spike_do_not_overshoot():
 def test_binomial_weights_and_separable_kernel():
     for taps in (5, 9, 13):
         w = bloom.binomial_weights(taps)
+        # Pascal's row taps - 1 from math.comb, and the 5-tap row written out: 1 4 6 4 1 / 16
+        ref = np.array([math.comb(taps - 1, i) for i in range(taps)], np.float64) / 2.0 ** (taps - 1)
+        np.testing.assert_array_equal(w, ref)  # exact: integers over a power of two
         assert w.sum() == pytest.approx(1.0)
         assert np.isclose((w * (np.arange(taps) - taps // 2) ** 2).sum(), (taps - 1) / 4)
+    np.testing.assert_array_equal(bloom.binomial_weights(5), [1 / 16, 4 / 16, 6 / 16, 4 / 16, 1 / 16])
     rng = np.random.default_rng(1)
     img = rng.random((23, 31, 3))
     np.testing.assert_allclose(bloom.blur_separable(img, 9), bloom.blur_2d(img, bloom.binomial_kernel_2d(9)),

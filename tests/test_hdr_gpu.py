@@ -1,6 +1,8 @@
 """The HDR post chain on the GPU (llvmpipe) against the fp64 references in core/."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -56,9 +58,41 @@ def test_reduction_matches_fp64_on_real_frames(gpu_run, frames, variant):
         ref = luminance.frame_stats(img)
         got = gpu_run(_reduce, img, variant)
         assert got.valid == ref.valid and got.invalid == ref.invalid
-        assert abs(got.log_avg / ref.log_avg - 1) < 1e-4, (name, got, ref)
-        # min / max: fp32 luminance of the same fp32 pixels (a few ulps)
-        assert got.lmin == pytest.approx(ref.lmin, rel=1e-6) and got.lmax == pytest.approx(ref.lmax, rel=1e-6)
+        # fp32 partial sums of ln(delta + L) over 512k pixels: measured <= 6.6e-8 relative
+        # (city/night/sunrise, both variants); bound 3e-7 = 4.5x (was 1e-4)
+        assert abs(got.log_avg / ref.log_avg - 1) < 3e-7, (name, got, ref)
+        # min / max: fp32 luminance of the same fp32 pixels, measured <= 6.9e-8 (one ulp = 6e-8)
+        assert got.lmin == pytest.approx(ref.lmin, rel=3e-7) and got.lmax == pytest.approx(ref.lmax, rel=3e-7)
+
+
+REC709 = np.array([0.2126, 0.7152, 0.0722])  # ITU-R BT.709, written out (not core's)
+
+
+def _ref_exposure(img, s, key_range=None):
+    """(Lw, alpha, stops) of eq. (3)-(4) for ``img`` in fp64, from the image alone: Reinhard's
+    log-average with delta = 1e-5 over the finite pixels (negative channels as black), Lmin /
+    Lmax = np.percentile of the positive luminance (or its min / max), the 0/0 limit r = 0 of
+    a frame uniform between them, the ratio clamped to [-1, 1], the stops to the range."""
+    rgb = np.asarray(img, np.float64)[..., :3].reshape(-1, 3)
+    ok = np.isfinite(rgb @ REC709)
+    lum = np.clip(rgb[ok], 0.0, None) @ REC709
+    lw = float(np.exp(np.mean(np.log(1e-5 + lum)))) if lum.size else 1e-5
+    pos = lum[lum > 0]
+    if pos.size == 0:
+        r = 0.0
+    else:
+        if key_range is not None:
+            lo, hi = key_range
+        elif s.use_percentiles:
+            lo, hi = np.percentile(pos, [s.percentile_low, s.percentile_high])
+        else:
+            lo, hi = pos.min(), pos.max()
+        span = np.log2(hi) - np.log2(lo)
+        # uniform to less than a histogram bin (0.078 stops) between the percentiles: r = 0
+        r = 0.0 if span < 0.08 else float(np.clip((2 * np.log2(lw) - np.log2(lo) - np.log2(hi)) / span, -1, 1))
+    alpha = s.key_base * 4.0 ** r
+    stops = float(np.clip(np.log2(alpha / lw), s.exposure_min, s.exposure_max))
+    return lw, alpha, stops
 
 
 def _hard_frames():
@@ -80,6 +114,8 @@ def _hard_frames():
         "inf_negative": mixed,
         "1x1": np.full((1, 1, 3), 2.5),
         "7x3": np.exp(rng.normal(0, 1, (3, 7, 3))),
+        # 90 % at L = 1, 10 % at 1e-3: Lw = 0.5, eq. (3)'s ratio r = 0.8 (alpha 3.6, not 1.2)
+        "skewed": np.where((np.arange(90 * 160) % 10 == 0).reshape(90, 160, 1), 1e-3, 1.0) * np.ones(3),
     }
 
 
@@ -91,7 +127,8 @@ def test_hard_frame_reduction(gpu_run, name, variant):
     got = gpu_run(_reduce, img, variant)
     assert (got.valid, got.invalid) == (ref.valid, ref.invalid)
     for a, b in ((got.lmin, ref.lmin), (got.lmax, ref.lmax), (got.log_avg, ref.log_avg)):
-        assert np.isfinite(a) and a == pytest.approx(b, rel=1e-4)
+        # measured <= 3.2e-7 relative (single_1e6 log-average, FRAGMENT); bound 3x (was 1e-4)
+        assert np.isfinite(a) and a == pytest.approx(b, rel=1e-6)
 
 
 @pytest.mark.parametrize("name", list(_hard_frames()))
@@ -102,11 +139,20 @@ def test_hard_frame_full_chain_is_finite_and_sensible(gpu_run, name):
     assert np.isfinite(disp).all()
     assert (disp[..., :3] >= 0).all() and (disp[..., :3] <= 1).all()
     assert np.isfinite(st.exposure) and s.exposure_min <= st.exposure_stops <= s.exposure_max
+    # default key range: 1 % / 99 % percentiles. (a) np.percentile of the frame: the GPU's
+    # 512-bin histogram estimate is within a bin (0.078 stops) of it
+    lw, alpha, stops = _ref_exposure(img, s)
+    assert st.lw == pytest.approx(lw, rel=1e-6)  # measured <= 3.2e-7 (as the reduction test)
+    if img.shape[0] * img.shape[1] >= 1000:  # 7x3: 1 % of 21 pixels falls between two samples,
+        # where np.percentile and a histogram interpolate differently (measured 0.042 stops)
+        # measured <= 0.0048 stops (inf_negative); bound 2x, an eighth of a bin
+        assert st.exposure_stops == pytest.approx(stops, abs=1e-2)
+    # (b) the same eq. (3)-(4) on the fp64 histogram's percentiles (core/luminance.py, the
+    # reference of the GPU histogram): equal to fp32 rounding
     ref = luminance.frame_stats(img)
-    # default key range: 1 % / 99 % percentiles (fp64 histogram of the same frame)
-    ref = luminance.robust_stats(ref, luminance.histogram(img), s.percentile_low, s.percentile_high)
-    _, stops = exposure.target_exposure(ref, s.key_base, s.exposure_min, s.exposure_max)
-    assert st.exposure_stops == pytest.approx(stops, abs=1e-4)
+    key = luminance.robust_range(ref, luminance.histogram(img), s.percentile_low, s.percentile_high)
+    _, _, stops_h = _ref_exposure(img, s, key if ref.valid and ref.lmax > luminance.DELTA else None)
+    assert st.exposure_stops == pytest.approx(stops_h, abs=2e-6)  # measured <= 4.6e-7 (single_1e6); was 1e-4
     if name == "constant":  # a uniform frame maps its luminance to the key: 0.37 * 1.2/0.37
         assert disp[..., 0].std() < 1e-6
         assert st.alpha == pytest.approx(s.key_base)
@@ -121,26 +167,47 @@ def test_4k_frame(gpu_run):
     (disp, st), = gpu_run(_post, img, PostSettings())
     ref = luminance.frame_stats(img)
     assert np.isfinite(disp).all()
-    assert st.lw == pytest.approx(ref.log_avg, rel=1e-4)
+    assert st.lw == pytest.approx(ref.log_avg, rel=5e-7)  # measured 1.4e-7 over 8.8 Mpx; bound 3.6x (was 1e-4)
 
 
-def _full_reference(img, s, st):
-    lw_ref = st.lw if s.exposure_mode == "AUTO" else s.key_base / st.exposure
-    b = bloom.bloom_reference(img, lw_ref, st.exposure, s) if s.use_bloom else None
-    return tonemap.combine(img, st.exposure, s, b)
+def _full_reference(img, s):
+    """fp64 display image of the chain, with Lw and the exposure from the image itself."""
+    if s.exposure_mode == "AUTO":
+        lw, _, stops = _ref_exposure(img, s)
+        exp_lin = 2.0 ** (stops + s.exposure)
+    else:
+        exp_lin = 2.0 ** s.exposure
+        lw = s.key_base / exp_lin
+    b = bloom.bloom_reference(img, lw, exp_lin, s) if s.use_bloom else None
+    return tonemap.combine(img, exp_lin, s, b), stops if s.exposure_mode == "AUTO" else s.exposure
 
 
 @pytest.mark.parametrize("tonemap_mode", ["REINHARD_RGB", "REINHARD_LUMINANCE", "NONE"])
 def test_full_chain_matches_fp64(gpu_run, frames, tonemap_mode):
+    """AUTO exposure with the frame's min / max key (the percentile key is checked on its own
+    below and in test_hdr_percentiles.py: its histogram is within a bin, not 1e-6, of
+    np.percentile), bloom with 3 unequal level weights, vignette."""
     img = frames["sunset"][::2, ::2]  # 512 x 256
-    s = PostSettings(tonemap=tonemap_mode, use_vignette=True, bloom_threshold=2.0, bloom_intensity=0.5)
+    s = PostSettings(tonemap=tonemap_mode, use_vignette=True, bloom_threshold=2.0, bloom_intensity=0.5,
+                     use_percentiles=False, bloom_levels=3, bloom_falloff=0.5)
     (disp, st), = gpu_run(_post, img, s)
-    ref = _full_reference(img, s, st)
+    ref, stops = _full_reference(img, s)
+    assert st.exposure_stops == pytest.approx(stops, abs=2e-7)  # measured 3.6e-8 stops
     err = np.abs(disp[..., :3] - ref) / np.maximum(np.abs(ref), 1e-3)
     # FP16 bloom levels (2^-11 rounding per level) dominate: measured median relative error
-    # ~1e-4, max ~6e-3 relative on dark pixels where the bloom is most of the value
-    assert np.median(err) < 5e-4 and err.max() < 2e-2, (np.median(err), err.max())
+    # 9e-6 / 9e-6 / 2.7e-5 (RGB / luminance / none), max 2.2e-3 on dark pixels where the bloom
+    # is most of the value; bounds 1e-4 (3.7x) and 6e-3 (2.8x) (were 5e-4 and 2e-2)
+    assert np.median(err) < 1e-4 and err.max() < 6e-3, (np.median(err), err.max())
     assert st.bloom_energy > 0
+
+
+def test_percentile_key_on_a_real_frame(gpu_run, frames):
+    """The default (1 % / 99 %) key on sunset vs np.percentile of the frame's luminance."""
+    img = frames["sunset"][::2, ::2]
+    s = PostSettings(use_bloom=False)
+    (_, st), = gpu_run(_post, img, s)
+    lw, alpha, stops = _ref_exposure(img, s)
+    assert st.exposure_stops == pytest.approx(stops, abs=1.5e-3)  # measured 3.5e-4 stops; 4x
 
 
 def _blur_on_gpu(img, taps):
@@ -162,10 +229,13 @@ def test_gpu_blur_equals_2d_binomial_kernel(gpu_run, taps):
     rng = np.random.default_rng(7)
     img = rng.random((75, 97, 3)) * 4
     lv1, blurred = gpu_run(_blur_on_gpu, img, taps)
+    # level 1 is RGBA16F: measured 9.7e-4 = two FP16 roundings (2^-11 each); the FP16 floor
     np.testing.assert_allclose(lv1[..., :3], bloom.downsample_box(img), rtol=1e-3)
-    ref = bloom.blur_2d(lv1[..., :3].astype(np.float64), bloom.binomial_kernel_2d(taps))
+    # the 2-D kernel from math.comb, not from core.bloom's weights
+    w = np.array([math.comb(taps - 1, i) for i in range(taps)], np.float64) / 2.0 ** (taps - 1)
+    ref = bloom.blur_2d(lv1[..., :3].astype(np.float64), np.outer(w, w))
     rel = np.abs(blurred[..., :3] - ref) / np.abs(ref)
-    assert rel.max() < 1e-3, rel.max()
+    assert rel.max() < 1e-3, rel.max()  # measured 9.7e-4: the FP16 floor of the levels, as above
 
 
 def test_constant_frame_stays_constant_through_gpu_bloom(gpu_run):
@@ -174,6 +244,7 @@ def test_constant_frame_stays_constant_through_gpu_bloom(gpu_run):
                      bloom_intensity=1.0, bloom_levels=6)
     (disp, st), = gpu_run(_post, img, s)
     # hdr + bloom with bloom == hdr (threshold 0): 2 x 0.6, to FP16 rounding
+    # measured 3.3e-4 and 6.5e-4 relative: FP16 rounding of 0.6 (step 2^-11 relative); bound 1e-3
     np.testing.assert_allclose(disp[..., :3], 1.2, rtol=1e-3)
     assert st.bloom_energy == pytest.approx(0.6, rel=1e-3)
 
@@ -214,9 +285,10 @@ def test_adaptation_in_the_chain_is_frame_rate_independent(gpu_run):
     # same exposure at the shared frame times (every 1/12 s)
     ea = {round(t * 12): e for t, e, _ in a if abs(t * 12 - round(t * 12)) < 1e-9}
     eb = {round(t * 12): e for t, e, _ in b if abs(t * 12 - round(t * 12)) < 1e-9}
-    for k in ea:
-        assert abs(ea[k] - eb[k]) < 1e-3
-    assert a[0][1] == pytest.approx(np.log2(1.2 / (0.01 + luminance.DELTA)), abs=1e-4)  # starts at target
+    for k in ea:  # both land on the same 1/720 s sub-step grid: measured 0.0 (was < 1e-3)
+        assert abs(ea[k] - eb[k]) < 1e-9
+    # starts at its target, log2(1.2 / (0.01 + delta)): measured 8e-7 stops (fp32 L); bound 5x
+    assert a[0][1] == pytest.approx(np.log2(1.2 / (0.01 + 1e-5)), abs=4e-6)
     assert a[-1][1] < a[12][1] and a[-1][2]  # moving down, still adapting
 
 
