@@ -24,10 +24,29 @@ def _scene(hdri):
     scene.render.resolution_percentage = 100
     s = scene.hdribl
     s.probe = hdri
-    s.exposure_mode, s.exposure, s.tonemap = "MANUAL", 0.5, "REINHARD_RGB"
-    s.use_bloom = s.use_vignette = False
+    # the full look: automatic exposure (percentile key), bloom, vignette, Reinhard
+    s.exposure_mode, s.exposure, s.tonemap = "AUTO", 0.5, "REINHARD_RGB"
+    s.use_bloom = s.use_vignette = True
+    s.bloom_threshold = 0.5  # low enough that the bloom is a visible part of the frame
     s.cube_size = 128
     return scene
+
+
+def _view_matrix(cam):
+    """World -> camera: the inverse of the camera object's matrix_world (no scale here)."""
+    return cam.matrix_world.inverted()
+
+
+def _perspective(cam, w, h):
+    """OpenGL projection of a Blender camera, written out: horizontal sensor fit when w >= h,
+    focal length f over the half sensor width gives the x scale, y scaled by the aspect."""
+    d = cam.data
+    assert d.type == "PERSP" and d.sensor_fit == "AUTO" and d.shift_x == d.shift_y == 0.0 and w >= h
+    sx = 2.0 * d.lens / d.sensor_width
+    sy = sx * w / h
+    n, f = d.clip_start, d.clip_end
+    return Matrix(((sx, 0.0, 0.0, 0.0), (0.0, sy, 0.0, 0.0),
+                   (0.0, 0.0, (f + n) / (n - f), 2.0 * f * n / (n - f)), (0.0, 0.0, -1.0, 0.0)))
 
 
 def _viewport(region, w, h):
@@ -55,11 +74,19 @@ def test_viewport_matches_final_render(addon, gpu_run, bundled_hdris):
     frames.capture_images(True)
     bpy.ops.render.render()
     final = frames.last_frame().display
-    cam = bridge.render_camera(bpy.context.evaluated_depsgraph_get(), 96, 64)
-    region = SimpleNamespace(view_matrix=Matrix(cam.view.tolist()), window_matrix=Matrix(cam.projection.tolist()))
+    stats = frames.last_frame().stats
+    assert stats["post"]["bloom_energy"] > 0 and stats["post"]["exposure"] != 2.0 ** 0.5
+    # the region's matrices written by hand from the camera object, not by render_camera
+    region = SimpleNamespace(view_matrix=_view_matrix(scene.camera), window_matrix=_perspective(scene.camera, 96, 64))
     view, n0, n1, n2 = gpu_run(_viewport, region, 96, 64)
     assert scene.render.engine == "HDRIBL"
-    assert np.abs(view - final).max() < 1e-6
+    # they differ from render_camera's by float rounding (1.2e-7 in one projection entry), which
+    # moves a few interpolated values: measured max 1.35e-5, median 0; bound 5e-5 = 3.7x
+    assert np.abs(view - final).max() < 5e-5, np.abs(view - final).max()
+    # with render_camera's own matrices the viewport is the final render bit for bit (measured 0)
+    cam = bridge.render_camera(bpy.context.evaluated_depsgraph_get(), 96, 64)
+    same = SimpleNamespace(view_matrix=Matrix(cam.view.tolist()), window_matrix=Matrix(cam.projection.tolist()))
+    assert np.abs(gpu_run(_viewport, same, 96, 64)[0] - final).max() < 1e-6
     assert n0 == 2 and n1 == 2 and n2 == 3  # only the tagged object was read again
 
 
