@@ -118,7 +118,10 @@ def test_mirror_matches_cycles(renders, hdri):
     rel, ratio, count = _errors(ours, ref)
     assert count > 2000
     print(f"MIRROR {hdri}: median rel err {np.median(rel):.4f}, mean {rel.mean():.4f}, ratio {ratio:.4f}")
-    assert np.median(rel) <= 0.025
+    # Cycles at 1 spp with a point-sampling filter is deterministic here: measured median 0.03 %
+    # (courtyard) / 0.01 % (sunset); bound 0.1 % = 3.3x (was 2.5 %, which let a half-texel
+    # shift of the latlong -> cube build through at 1.16 %)
+    assert np.median(rel) <= 0.001
 
 
 @pytest.mark.parametrize("hdri", [h for m, h in CASES if m == "DIFFUSE"])
@@ -132,6 +135,8 @@ def test_diffuse_matches_cycles(renders, hdri):
     assert count > 2000
     print(f"DIFFUSE/CONVOLUTION {hdri}: mean ratio {ratio:.4f}, per-pixel mean rel err "
           f"{rel.mean():.4f}, median {np.median(rel):.4f}")
+    # measured ratio 0.9982 (forest) / 0.9972 (city): bound 1 % = 3.6x; per-pixel mean 1.56 % /
+    # 1.26 % against a floor of ~1 % from Cycles' own noise at 256 spp: bound 3 % = 1.9x
     assert abs(ratio - 1.0) <= 0.01
     assert rel.mean() <= 0.03
 
@@ -147,6 +152,7 @@ def test_diffuse_sh9_against_cycles(renders, hdri):
     rel, ratio, _ = _errors(ours, ref)
     print(f"DIFFUSE/SH9 {hdri}: mean ratio {ratio:.4f}, per-pixel mean rel err {rel.mean():.4f}, "
           f"median {np.median(rel):.4f}, max {rel.max():.4f}")
+    # measured ratio 0.9980 / 0.9997, per-pixel mean 2.96 % / 4.32 % (SH9's own error, above)
     assert abs(ratio - 1.0) <= 0.01
     assert rel.mean() <= 0.06
 

@@ -89,15 +89,19 @@ def _per_storage_errors(paths):
 
 
 def test_every_shipped_probe_in_every_storage_matches_fp64(gpu_run):
-    """probe_radiance on the GPU (1024 cube) vs the fp64 latlong lookup: median relative error
-    <= 0.5 % for FP32 / FP16 / RGBE16 and <= 1 % for RGBE8 (the issue's bound)."""
+    """probe_radiance on the GPU (1024 cube) vs the fp64 latlong lookup, and each storage vs
+    FP32 on the GPU. Measured (median relative error, worst of the 8 probes): vs fp64 1.16e-3
+    (FP32, RGBE16), 1.26e-3 (FP16), 2.04e-3 (RGBE8), all on forest, the resampling of its
+    detail; vs FP32 1.34e-3 (RGBE8: 8-bit mantissas, <= 0.39 % per texel), 5e-6 (RGBE16),
+    3.6e-4 (FP16: half an FP16 step is 2^-11 = 4.9e-4). Bounds ~1.5-2x those (were 0.5 % / 1 %
+    vs fp64 and 4e-3 / 1e-4 / 1e-3 vs FP32, which let a decoder without the +0.5 through)."""
     assert len(SHIPPED) >= 6
     errs = gpu_run(_per_storage_errors, SHIPPED)
     for name, per in errs.items():
         for st, (vs_ref, vs_fp32, finite) in per.items():
             assert finite, (name, st)
-            assert vs_ref <= (0.01 if st == "RGBE8" else 0.005), (name, st, vs_ref)
-        assert per["RGBE8"][1] <= 0.004 and per["RGBE16"][1] <= 1e-4 and per["FP16"][1] <= 1e-3, (name, per)
+            assert vs_ref <= (4e-3 if st == "RGBE8" else 2.5e-3), (name, st, vs_ref)
+        assert per["RGBE8"][1] <= 2e-3 and per["RGBE16"][1] <= 1e-5 and per["FP16"][1] <= 5e-4, (name, per)
 
 
 def _gpu_cube_encoding(path):
@@ -152,5 +156,6 @@ def test_background_render_per_storage_vs_fp32(gpu_run, storage):
     assert np.isfinite(img).all()
     # per texel each channel is within 0.39 % (RGBE8) of the texel's largest channel, so the
     # channel-summed relative error is within 3 x that; the median is far lower
-    median, worst = {"FP16": (5e-4, 1e-3), "RGBE16": (5e-5, 1e-4), "RGBE8": (2e-3, 1.2e-2)}[storage]
+    # measured (median, max): FP16 (3.4e-4, 7.2e-4), RGBE16 (4.5e-6, 1.7e-5), RGBE8 (1.1e-3, 5.0e-3)
+    median, worst = {"FP16": (5e-4, 1e-3), "RGBE16": (1e-5, 5e-5), "RGBE8": (2e-3, 1e-2)}[storage]
     assert np.median(err) < median and err.max() < worst, (storage, np.median(err), err.max())

@@ -45,7 +45,9 @@ def test_background_matches_equirect_reference(gpu_run, bundled_hdris, name):
     ref = cubemap.sample_equirect(img, cam.ray_directions())
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
     assert np.isfinite(res.hdr).all()
-    assert np.median(err) < 0.005, np.median(err)
+    # measured median 1.4e-4 (city), 8.6e-4 (forest), 4e-5 (night); bounds ~3x, forest at the
+    # docstring's 0.1 % (1.2x: llvmpipe is deterministic on the same input). Was 0.5 % for all.
+    assert np.median(err) < {"city": 4e-4, "forest": 1e-3, "night": 1.2e-4}[name], np.median(err)
     # Combined equals HDR exactly with tonemap NONE, 0 stops, no bloom/vignette
     assert np.array_equal(res.display[..., :3], res.hdr[..., :3])
 
@@ -64,7 +66,9 @@ def test_mirror_sphere_matches_reflection_reference(gpu_run, bundled_hdris):
     inner = hit & (cos_view > 0.3)  # away from the silhouette
     assert inner.sum() > 1000
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)[inner]
-    assert np.median(err) < 0.025, np.median(err)
+    # the tessellated sphere (128 x 64, interpolated normals) against the exact one: measured
+    # median 0.75 %; bound 2 % = 2.7x (was 2.5 %)
+    assert np.median(err) < 0.02, np.median(err)
 
 
 def test_background_matches_cube_pipeline_reference(gpu_run, bundled_hdris):
@@ -77,5 +81,6 @@ def test_background_matches_cube_pipeline_reference(gpu_run, bundled_hdris):
     img = probe_io.load_probe(path).pixels
     ref = cubemap.sample_cube(cubemap.cube_from_equirect(img, 512), cam.ray_directions())
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
-    assert np.median(err) < 5e-4, np.median(err)
-    assert np.percentile(err, 99.9) < 2e-2
+    # measured median 6.2e-5, 99.9th percentile 9.5e-4; bounds 3.2x (were 5e-4 and 2e-2)
+    assert np.median(err) < 2e-4, np.median(err)
+    assert np.percentile(err, 99.9) < 3e-3
