@@ -151,3 +151,93 @@ def test_gpu_white_furnace_every_storage(gpu_run):
         assert np.abs(res["radiance"] - 1.0).max() < tol, st
         assert np.abs(res["SH9"] - np.pi).max() < 1e-5, st
         assert np.abs(res["CONVOLUTION"] - np.pi).max() < 2e-3, st
+
+
+# --- a second, independent reference: the sky L(w) = max(0, z) in closed form ----------------
+# E(n) = ∫ max(0, z) max(0, n.w) dw for n at angle g from +Z is (2/3)((π - g) cos g + sin g)
+# (two clamped cosine lobes: 2π/3 at g = 0, 2/3 at the horizon, 0 at g = π; checked by
+# seeded Monte Carlo in the test below). Its SH projection is exact too: with the R&H basis,
+# L00 = π K0, L10 = (2π/3) K1, L20 = (π/2) K20, all other L_lm = 0, so the SH9 irradiance is
+# E9(z) = π/4 + (π/3) z + (5π/128)(3 z² - 1).
+def _sky_latlong(h=128, w=256):
+    z = np.cos((np.arange(h) + 0.5) / h * np.pi)  # texel-centre rows, v = 0 at the top (+Z)
+    return np.repeat(np.maximum(z, 0.0)[:, None, None], w, axis=1) * np.ones(3)
+
+
+def _sky_irradiance(n):
+    g = np.arccos(np.clip(np.asarray(n)[..., 2], -1.0, 1.0))
+    return 2.0 / 3.0 * ((np.pi - g) * np.cos(g) + np.sin(g))
+
+
+def _sky_sh9(n):
+    z = np.asarray(n)[..., 2]
+    return np.pi / 4 + np.pi / 3 * z + 5 * np.pi / 128 * (3 * z * z - 1)
+
+
+def test_sky_closed_form_against_seeded_monte_carlo():
+    rng = np.random.default_rng(123)
+    w = rng.normal(size=(400000, 3))
+    w /= np.linalg.norm(w, axis=1, keepdims=True)
+    n = DIRS[:50]
+    mc = 4 * np.pi * (np.maximum(w[:, 2], 0)[None, :] * np.maximum(n @ w.T, 0)).mean(1)
+    # MC standard error at 400k samples: ~2e-3 absolute (measured max deviation 4.6e-3)
+    assert np.abs(mc - _sky_irradiance(n)).max() < 1e-2
+
+
+def test_sky_brute_force_and_convolution_cube_vs_closed_form():
+    img = _sky_latlong()
+    exact = _sky_irradiance(DIRS)
+    bf = ir.brute_force(img, DIRS)[..., 0]
+    assert np.abs(bf - exact).max() < 4e-4  # texel-centre quadrature at 128 x 256: measured 1.0e-4
+    cube = ir.convolution_cube(img)
+    got = cubemap.sample_cube(cube, DIRS)[..., 0]
+    # bilinear between the texel centres of the small convolution cube: measured 0.0136 of a
+    # peak of 2.09 (0.65 %); bound 3x
+    assert np.abs(got - exact).max() < 0.04
+
+
+def test_sky_sh9_projection_and_irradiance_vs_closed_form():
+    L = sh.project_equirect(_sky_latlong())[..., 0]
+    k0, k1, k20 = 0.5 / np.sqrt(np.pi), np.sqrt(3 / (4 * np.pi)), 0.25 * np.sqrt(5 / np.pi)
+    ref = np.zeros(9)
+    ref[0], ref[2], ref[6] = np.pi * k0, 2 * np.pi / 3 * k1, np.pi / 2 * k20
+    # exact box-texel integration of a texel-centre-sampled sky: measured 1.1e-4; bound 3.6x
+    assert np.abs(L - ref).max() < 4e-4
+    e = sh.irradiance(np.stack([L] * 3, -1), DIRS)[..., 0]
+    # both forms: measured 8.9e-5 (the projection's error carried through); bound 3.4x
+    assert np.abs(e - _sky_sh9(DIRS)).max() < 3e-4
+    assert np.abs(sh.irradiance_rh(np.stack([L] * 3, -1), DIRS)[..., 0] - _sky_sh9(DIRS)).max() < 3e-4
+
+
+def _gpu_sky():
+    """SH9 and convolution irradiance on the GPU of two skies: max(0, z) and 1 + z."""
+    from hdribl_addon.gpu import probe_gpu
+
+    out = {}
+    linear = np.ones((128, 256, 3)) + _sky_z()[:, None, None]
+    for name, px in (("clamped", _sky_latlong()), ("linear", linear)):
+        img = probe_io.ProbeImage(pixels=px.astype(np.float32), path="sky_" + name)
+        p = probe_gpu.GPUProbe(img, ProbeRequest(path="sky_" + name, cube_size=64))
+        for m in ("SH9", "CONVOLUTION"):
+            p.ensure_irradiance(m)
+            out[name, m] = probe_gpu.evaluate(p, DIRS, irradiance=True).astype(np.float64)[..., 0]
+    return out
+
+
+def _sky_z(h=128):
+    return np.cos((np.arange(h) + 0.5) / h * np.pi)
+
+
+def test_gpu_sky_irradiance_vs_closed_form(gpu_run):
+    out = gpu_run(_gpu_sky)
+    exact = _sky_irradiance(DIRS)
+    err = np.abs(out["clamped", "CONVOLUTION"] - exact).max()
+    assert err < 0.04, err  # measured 0.0136, as the fp64 cube above
+    # L = 1 + z lies in SH bands 0-1, so E = π + (2π/3) z exactly (Â0 = π, Â1 = 2π/3) and E > 0
+    # (the deringing window stays 1). max(0, z) rings below zero near -Z (E9(-1) = -0.05),
+    # so its SH9 on the GPU is windowed and not compared with the closed form.
+    lin = np.pi + 2 * np.pi / 3 * DIRS[:, 2]
+    err_sh = np.abs(out["linear", "SH9"] - lin).max()
+    err_cv = np.abs(out["linear", "CONVOLUTION"] - lin).max()
+    # measured 5.3e-5 (SH9: fp32 coefficients) and 0.0196 (the cube's bilinear footprint): 3.8x / 3x
+    assert err_sh < 2e-4 and err_cv < 0.06, (err_sh, err_cv)
