@@ -20,6 +20,7 @@ DIRS = cubemap.normalize(np.random.default_rng(11).normal(size=(2000, 3)))
 @pytest.mark.parametrize("shape", [(1, 1), (2, 3), (32, 64), (512, 1024)])
 def test_white_furnace_sh9(shape):
     L = sh.project_equirect(np.ones(shape + (3,)))
+    # exact in fp64: measured <= 5.8e-15 (512 x 1024); 1e-12 is the fp64 floor of sums over 5e5 texels
     assert abs(L[0, 0] - 2.0 * np.sqrt(np.pi)) < 1e-12 and np.abs(L[1:]).max() < 1e-12
     assert np.abs(sh.irradiance(L, DIRS) - np.pi).max() < 1e-12
     window, _ = sh.deringing_window(L)
@@ -28,21 +29,25 @@ def test_white_furnace_sh9(shape):
 
 def test_white_furnace_convolution_and_brute_force():
     img = np.ones((64, 128, 3))
-    assert np.abs(ir.brute_force(img, DIRS) - np.pi).max() < 1e-3  # texel-centre quadrature
+    # the quadrature is normalised by the same sum over a constant image, so the furnace is
+    # exact: measured 4.4e-16 for both (were 1e-3 and 2e-3); bound the fp64 floor
+    assert np.abs(ir.brute_force(img, DIRS) - np.pi).max() < 1e-12
     cube = ir.convolution_cube(img)
-    assert np.abs(cube - np.pi).max() < 2e-3
+    assert np.abs(cube - np.pi).max() < 1e-12
     assert np.abs(ir.reduce_latlong(np.ones((512, 1024, 3)), 64, 128) - 1.0).max() < 1e-12
 
 
 def test_projection_matches_texel_quadrature():
     img = probe_io.load_probe(SHIPPED[0]).pixels
     a, b = sh.project_equirect(img), sh.project_equirect_direct(img)
-    assert np.abs(a - b).max() / np.abs(b).max() < 1e-4
+    assert np.abs(a - b).max() / np.abs(b).max() < 3e-5  # O(texel²): measured 9.6e-6 (was 1e-4)
 
 
 def test_rh_matrix_form_matches_basis_form():
     L = np.random.default_rng(2).normal(size=(9, 3))
-    assert np.allclose(sh.irradiance(L, DIRS), sh.irradiance_rh(L, DIRS), rtol=0, atol=2e-5 * np.abs(L).max())
+    # R&H print c1..c5 to 6 digits (relative rounding up to 2e-6): measured 1.4e-6 x max|L|;
+    # bound 5e-6 (was 2e-5)
+    assert np.allclose(sh.irradiance(L, DIRS), sh.irradiance_rh(L, DIRS), rtol=0, atol=5e-6 * np.abs(L).max())
 
 
 def test_single_bright_texel_vs_analytic_sh9():
@@ -57,20 +62,25 @@ def test_single_bright_texel_vs_analytic_sh9():
     w0 = cubemap.equirect_texel_dirs(h, w)[r, c]
     L = sh.project_equirect(img)
     analytic = np.outer(sh.basis(w0), [1000.0 * sa] * 3)
-    assert np.abs(L - analytic).max() < 1e-3 * np.abs(analytic).max()
+    # a texel is not a delta (Y_lm varies across it): measured 3.5e-5 relative; bound 2.9x (was 1e-3)
+    assert np.abs(L - analytic).max() < 1e-4 * np.abs(analytic).max()
     peak = 1000.0 * sa
     cos = np.linspace(-1, 1, 2001)
     perp = cubemap.normalize(np.cross(w0, [0.0, 0.0, 1.0]))
     n = cos[:, None] * w0 + np.sqrt(1 - cos * cos)[:, None] * perp
     e = sh.irradiance(L, n)[:, 0] / peak
-    assert abs(e[-1] - 1.0625) < 2e-3 and abs(e[1000] - 0.09375) < 2e-3 and abs(e.min() + 0.0396) < 1e-3
+    # 17/16 and 3/32 are exact for a delta light; the texel's size shifts them by 1.4e-5 and
+    # 3.4e-6 (measured), the 4-digit -0.0396 by 1.9e-5 (its rounding is 5e-5). Were 2e-3, 2e-3, 1e-3
+    assert abs(e[-1] - 1.0625) < 5e-5 and abs(e[1000] - 0.09375) < 2e-5 and abs(e.min() + 0.0396) < 1e-4
     exact = ir.brute_force(img, n)[:, 0] / peak
-    assert abs(exact[-1] - 1.0) < 1e-5 and abs(exact[1000]) < 1e-2 and exact.min() >= 0
+    # measured 1.1e-6 towards the light (bound 3.7x, was 1e-5) and exactly 0 at the horizon
+    # (was 1e-2)
+    assert abs(exact[-1] - 1.0) < 4e-6 and abs(exact[1000]) < 1e-9 and exact.min() >= 0
     # deringing: the windowed reconstruction is >= 0 everywhere and still peaks at the light
     window, cutoff = sh.deringing_window(L)
     assert 3.0 <= cutoff < 13.0 and window[1] < 1.0
     ew = sh.irradiance(L, cubemap.cube_texel_dirs(48).reshape(-1, 3), window)
-    assert ew.min() >= -1e-9 * peak
+    assert ew.min() >= -1e-9 * peak  # measured min +1.4e-4 x peak: non-negative, 1e-9 is rounding room
     assert np.argmax(sh.irradiance(L, n, window)[:, 0]) == len(cos) - 1
 
 
@@ -80,7 +90,8 @@ def test_rotation_of_sh_matches_rotated_probe():
     rot = ir.sh9(img, a)
     e_rot = sh.basis(DIRS) @ rot["coeffs"]
     e_ref = sh.basis(cubemap.rotate_z(DIRS, a)) @ ir.sh9(img)["coeffs"]
-    assert np.abs(e_rot - e_ref).max() < 1e-9 * np.abs(e_ref).max()
+    # a rotation about Z mixes the coefficients exactly: measured 8.7e-16 relative; the fp64 floor
+    assert np.abs(e_rot - e_ref).max() < 1e-12 * np.abs(e_ref).max()
 
 
 def _report(path):
@@ -96,6 +107,7 @@ def test_sh9_vs_brute_force_on_every_shipped_probe(capsys):
     for path in SHIPPED:
         r = _report(path)
         rows.append((os.path.basename(path), r))
+        # measured worst: SH9 raw 0.080, windowed 0.090 (sunset); convolution mean 0.0112; bounds ~1.7x
         assert r["sh9_raw"]["mean_of_mean"] < 0.15 and r["sh9_windowed"]["mean_of_mean"] < 0.15
         assert r["convolution"]["mean"] < 0.02, r["convolution"]
     with capsys.disabled():
@@ -121,11 +133,14 @@ def test_gpu_probe_irradiance_matches_core(gpu_run, rotation):
     path = [p for p in SHIPPED if "courtyard" in p][0]
     px, out = gpu_run(_gpu_irradiance, path, rotation)
     g_sh, data, info = out["SH9"]
-    assert np.abs(g_sh - np.maximum(sh.basis(DIRS) @ data["coeffs"], 0)).max() < 1e-5 * g_sh.max()
+    # fp32 evaluation of the same polynomial: measured 2.3e-7 x peak; bound 4.3x (was 1e-5)
+    assert np.abs(g_sh - np.maximum(sh.basis(DIRS) @ data["coeffs"], 0)).max() < 1e-6 * g_sh.max()
     g_cv, data_cv, _ = out["CONVOLUTION"]
-    assert np.abs(g_cv - cubemap.sample_cube(data_cv["cube"], DIRS)).max() < 1e-5 * g_cv.max()
+    # the same seamless bilinear filter in fp32: measured 1.1e-7 x peak; bound 4.5x (was 1e-5)
+    assert np.abs(g_cv - cubemap.sample_cube(data_cv["cube"], DIRS)).max() < 5e-7 * g_cv.max()
     ref = ir.brute_force(ir.reduce_latlong(px, 128, 256), cubemap.rotate_z(DIRS, rotation))
-    assert np.median(ir.relative_error(g_cv, ref)) < 0.01
+    # measured medians 1.3e-3 (convolution, bound 3x, was 0.01) and 0.037 (SH9's own error, 2.7x)
+    assert np.median(ir.relative_error(g_cv, ref)) < 4e-3
     assert np.median(ir.relative_error(g_sh, ref)) < 0.1
     assert info["irradiance"]["method"] == "SH9" or info["irradiance"]["method"] == "CONVOLUTION"
 
@@ -147,10 +162,14 @@ def _gpu_furnace():
 
 def test_gpu_white_furnace_every_storage(gpu_run):
     for st, res in gpu_run(_gpu_furnace).items():
-        tol = 0.0040 if st == "RGBE8" else 1e-4
+        # radiance: RGBE8 measured 0.0039 = its 0.39 % round-trip bound (1 is not a mantissa
+        # centre), RGBE16 1.5e-5 (bound 3.3x, was 1e-4), FP16 / FP32 exact. Irradiance of the
+        # furnace: measured 0 for every storage (the irradiance is built from the float probe),
+        # bounds the fp32 rounding of pi (was 1e-5 and 2e-3)
+        tol = 0.0040 if st == "RGBE8" else 5e-5
         assert np.abs(res["radiance"] - 1.0).max() < tol, st
-        assert np.abs(res["SH9"] - np.pi).max() < 1e-5, st
-        assert np.abs(res["CONVOLUTION"] - np.pi).max() < 2e-3, st
+        assert np.abs(res["SH9"] - np.pi).max() < 1e-6, st
+        assert np.abs(res["CONVOLUTION"] - np.pi).max() < 1e-6, st
 
 
 # --- a second, independent reference: the sky L(w) = max(0, z) in closed form ----------------
