@@ -76,17 +76,20 @@ def test_hard_probes_every_storage(gpu_run, tmp_path):
             assert info["dynamic_range_stops"] == 0.0 and info["peak"] == 0.0
         if name in ("constant", "one"):
             c = 2.0 if name == "constant" else 3.0
-            tol = 0.004 if st == "RGBE8" else 1e-3
+            # radiance: measured 0.0039 (RGBE8: its 0.39 % round-trip bound), 1.5e-5 (RGBE16,
+            # bound 3.3x), 0 (FP16, FP32); irradiance (built from the float probe): SH9 1.2e-7
+            # (one fp32 ulp), convolution 0; bound 1e-6. Were 1e-3 and 2e-3 for all but RGBE8.
+            tol = 0.004 if st == "RGBE8" else 5e-5
             assert np.abs(r["rad"] / c - 1).max() < tol, (name, st)
-            assert np.abs(r["SH9"] / (np.pi * c) - 1).max() < tol, (name, st)
-            assert np.abs(r["CONVOLUTION"] / (np.pi * c) - 1).max() < max(tol, 2e-3), (name, st)
+            assert np.abs(r["SH9"] / (np.pi * c) - 1).max() < 1e-6, (name, st)
+            assert np.abs(r["CONVOLUTION"] / (np.pi * c) - 1).max() < 1e-6, (name, st)
         if name == "sun":
             assert info["peak"] == pytest.approx(1e6, rel=1e-6)
-            assert info["fp16_clamped_energy"] > 0.9  # the sun is almost all of the energy
+            assert info["fp16_clamped_energy"] > 0.9  # the sun is almost all of the energy: measured 0.934
             assert info["clamped_energy"] == (info["fp16_clamped_energy"] if st == "FP16" else 0.0)
             if st == "FP16":
                 assert r["rad"].max() <= 65504.0
-            assert info["dynamic_range_stops"] > 20
+            assert info["dynamic_range_stops"] > 20  # measured 24.25
         if name == "bad":
             assert info["sanitized_texels"] == 4
             assert any("invalid values" in w for w in info["warnings"])
@@ -133,7 +136,8 @@ def test_ldr_png_accepted_with_warning_and_srgb_decoding(tmp_path):
     probe = probe_io.load_probe(p)
     assert any("low-dynamic-range" in w for w in probe.warnings)
     assert probe.pixels[..., 0].max() == pytest.approx(1.0)
-    assert probe.pixels[0, 0, 1] == pytest.approx(((188 / 255 + 0.055) / 1.055) ** 2.4, rel=1e-5)
+    # float32 storage of the decoded value: measured 2.7e-7 relative (was 1e-5)
+    assert probe.pixels[0, 0, 1] == pytest.approx(((188 / 255 + 0.055) / 1.055) ** 2.4, rel=1e-6)
 
 
 def test_16k_probe_is_reduced_while_read(tmp_path):
@@ -163,5 +167,7 @@ def test_16k_probe_is_reduced_while_read(tmp_path):
     sun_energy = (60000.0 - 0.5) * sa_big
     sky = 0.5 * 4 * np.pi
     total = (img.pixels[..., 0].astype(np.float64) * cubemap.equirect_solid_angles(2048, 4096)).sum()
-    assert total == pytest.approx(sky + sun_energy, rel=1e-4)
+    # the reduction averages exact FP16 values with solid-angle weights: energy kept to fp64
+    # rounding, measured 2.2e-16; bound n eps for 8.4 M texels (was 1e-4)
+    assert total == pytest.approx(sky + sun_energy, rel=1e-9)
     print(f"\n16384x8192 half EXR -> 4096x2048 in {secs:.2f} s; latlong {img.pixels.nbytes / 2**20:.0f} MiB")

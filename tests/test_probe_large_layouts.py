@@ -45,7 +45,7 @@ def test_large_layout_is_reduced_while_read(tmp_path, monkeypatch, layout, size,
     assert probe.layout == layout
     assert probe.pixels.shape == (128, 256, 3)  # latlong_width_for(16) = 256
     assert any(f"reduced to {reduced[0]}x{reduced[1]}" in w for w in probe.warnings), probe.warnings
-    assert peak < 0.25 * whole, (peak, whole)
+    assert peak < 0.25 * whole, (peak, whole)  # measured 0.086 (ball, angular, faces), 0.179 (cross)
     print(f"\n{layout}: numpy peak {peak / 2**20:.1f} MiB, whole image {whole / 2**20:.0f} MiB")
     got = cubemap.sample_equirect(probe.pixels, DIRS)
     ref = cubemap.sample_equirect(ll, DIRS)
@@ -55,4 +55,6 @@ def test_large_layout_is_reduced_while_read(tmp_path, monkeypatch, layout, size,
         # where bilinear lookups blend in the black outside the ball: left out
         err = err[DIRS[:, 1] < 0.9]
     # a smooth probe: box-averaging in image space changes it little
-    assert np.median(err) < 2e-3 and np.percentile(err, 99) < 2e-2, (np.median(err), np.percentile(err, 99))
+    # measured worst: median 2.2e-4 (angular), 99th percentile 2.2e-3 (mirror ball); bounds
+    # 3.2x (were 2e-3 and 2e-2)
+    assert np.median(err) < 7e-4 and np.percentile(err, 99) < 7e-3, (np.median(err), np.percentile(err, 99))

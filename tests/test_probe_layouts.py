@@ -33,7 +33,7 @@ def _write(path, img):
                                          ("VCROSS", 128), ("FACES", 128)])
 def test_every_layout_converts_to_the_same_probe(tmp_path, layout, size):
     """Built from one latlong, written to disk, loaded with AUTO detection: agrees with the
-    source within 0.5 % (99th percentile; a smooth probe, so only resampling separates them,
+    source within 0.2 % (99th percentile; a smooth probe, so only resampling separates them,
     the mirror ball's rim being the worst-sampled region)."""
     ll = _smooth_latlong()
     img = layouts.from_latlong(ll, layout, size)
@@ -50,7 +50,9 @@ def test_every_layout_converts_to_the_same_probe(tmp_path, layout, size):
     got = cubemap.sample_equirect(probe.pixels, DIRS)
     ref = cubemap.sample_equirect(ll, DIRS)
     err = np.abs(got - ref).max(-1) / ref.max(-1)
-    assert np.percentile(err, 99) < 5e-3 and np.median(err) < 1e-3, (layout, np.median(err), np.percentile(err, 99))
+    # measured worst: 99th percentile 6.6e-4 (mirror ball), median 1.9e-5 (crosses, faces);
+    # bounds ~3x (were 5e-3 and 1e-3)
+    assert np.percentile(err, 99) < 2e-3 and np.median(err) < 6e-5, (layout, np.median(err), np.percentile(err, 99))
 
 
 def test_cross_cells_are_continuous():
@@ -66,11 +68,13 @@ def test_cross_cells_are_continuous():
         for c, r in occupied:
             if (c + 1, r) in occupied:
                 a, b = img[r * f:(r + 1) * f, (c + 1) * f - 1], img[r * f:(r + 1) * f, (c + 1) * f]
-                assert np.abs(a - b).max() < 0.05, (layout, c, r, "right")
+                # neighbouring texels of the smooth probe differ by its gradient: measured <= 0.0143
+                # (a face turned the wrong way is off by O(1)); bound 2.1x (was 0.05)
+                assert np.abs(a - b).max() < 0.03, (layout, c, r, "right")
                 seams += 1
             if (c, r + 1) in occupied:
                 a, b = img[(r + 1) * f - 1, c * f:(c + 1) * f], img[(r + 1) * f, c * f:(c + 1) * f]
-                assert np.abs(a - b).max() < 0.05, (layout, c, r, "down")
+                assert np.abs(a - b).max() < 0.03, (layout, c, r, "down")  # measured <= 0.0119
                 seams += 1
         assert seams == 5
 

@@ -124,12 +124,13 @@ def test_mirror_ball_matches_cycles(ball_renders):
         e_resample = float(np.median(_rel(hdribl, direct)[keep]))
         report[name] = (e_direct, e_hdribl, e_resample)
         # the convention: Cycles is one bilinear lookup of the ball at dir_to_mirrorball(d)
-        assert e_direct < 1e-5, (name, report[name])
+        assert e_direct < 2e-6, (name, report[name])  # measured <= 6.4e-7 (fp32 rounding); was 1e-5
         # hdribl's layout conversion costs only its resampling
+        # measured e_hdribl <= 7.7e-4 (-Z view), equal to e_resample to 4e-7
         assert e_hdribl <= 1.5 * (e_resample + 1e-5) and e_hdribl < 2e-3, (name, report[name])
         # a flipped axis is far off: the comparison does tell conventions apart
         for wrong in (layouts.sample_image(ball, 1.0 - u, v), layouts.sample_image(ball, u, 1.0 - v)):
-            assert np.median(_rel(cyc, wrong)[keep]) > 0.05, name
+            assert np.median(_rel(cyc, wrong)[keep]) > 0.05, name  # measured >= 0.156
     print("\nmirror ball vs Cycles, median rel. error (direct lookup, hdribl, hdribl vs direct):")
     for name, e in report.items():
         print(f"  view {name}: {e[0]:.2e} {e[1]:.2e} {e[2]:.2e}")
