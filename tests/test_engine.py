@@ -85,8 +85,10 @@ def test_world_probe_background_and_mirror(addon, bundled_hdris, rotation):
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
     bg = ~hit  # the mesh is inscribed in the analytic sphere: a miss misses both
     inner = hit & (cos_view > 0.3)  # away from the silhouette
-    assert np.median(err[bg]) < 0.005, np.median(err[bg])
-    assert np.median(err[inner]) < 0.025, np.median(err[inner])
+    # measured medians 5.0e-5 (background, 256 cube resampling) and 2.2e-3 (mirror: tessellated
+    # normals), both rotations; bounds 4x / 3.2x (were 0.005 and 0.025)
+    assert np.median(err[bg]) < 2e-4, np.median(err[bg])
+    assert np.median(err[inner]) < 7e-3, np.median(err[inner])
     assert np.array_equal(res.display, res.hdr)  # NONE, 0 stops, no effects: Combined == HDR
 
 

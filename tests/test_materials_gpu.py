@@ -98,20 +98,22 @@ def test_all_brdfs_match_fp64_outside(gpu_run, courtyard):
     # Reflection / refraction lookups magnify the tessellation's normal error on a detailed
     # probe; the diffuse terms depend on n only through a smooth function (SH9).
     # measured on courtyard, cube 256 (median, p95): mirror 0.44 %, 6.5 %; glass 0.27 %,
-    # 3.2 %; diffuse 0.012 %, 0.055 %; porcelain 0.017 %, 0.22 %
+    # 3.2 %; diffuse 0.012 %, 0.055 %; porcelain 0.017 %, 0.22 % (re-measured December 2026:
+    # the same). Bounds 2.3x / 3.7x for mirror / glass; ~3x for diffuse and porcelain (were
+    # 1e-3, 3e-3 and 2e-3)
     assert report["MIRROR"][0] < 0.01
     assert report["GLASS"][0] < 0.01
-    assert report["DIFFUSE"][0] < 1e-3 and report["DIFFUSE"][1] < 3e-3
-    assert report["PORCELAIN"][0] < 2e-3
+    assert report["DIFFUSE"][0] < 4e-4 and report["DIFFUSE"][1] < 1.6e-3
+    assert report["PORCELAIN"][0] < 5e-4
     # SH9 itself against the exact irradiance (brute-force convolution, core/irradiance.py):
     # the approximation the diffuse BRDFs inherit (R&H 2001: ~1 % average, < 5 % max)
     exact = irradiance_ref.brute_force(irradiance_ref.reduce_latlong(probe_img, 128, 256), n[inner])
     sh_err = _rel(imgs[2][inner], np.asarray(mats[2].color) * exact / np.pi)
     print(f"DIFFUSE GPU (SH9) vs exact irradiance: mean {sh_err.mean():.4f}, max {sh_err.max():.4f}")
-    assert sh_err.mean() < 0.05
+    assert sh_err.mean() < 0.05  # measured 0.0427: SH9's own error on courtyard (R&H's ~5 % max)
     # colour tint: diffuse with white albedo would be exactly TINT-times brighter per channel
     ratio = imgs[2][inner].mean(0) / irradiance(n[inner]).mean(0) * np.pi
-    np.testing.assert_allclose(ratio, TINT, rtol=5e-3)
+    np.testing.assert_allclose(ratio, TINT, rtol=2e-4)  # measured 6.3e-5 (fp32 sums); was 5e-3
 
 
 def test_glass_seen_from_inside_total_internal_reflection(gpu_run, courtyard):
@@ -134,10 +136,10 @@ def test_glass_seen_from_inside_total_internal_reflection(gpu_run, courtyard):
     err = _rel(img, ref)
     # TIR pixels: the reflected probe, untinted
     mirror = radiance(fresnel.reflect(v, n))
-    assert np.median(_rel(img[tir], mirror[tir])) < 0.02
+    assert np.median(_rel(img[tir], mirror[tir])) < 0.02  # measured 0.0057 (tessellated normals); 3.5x
     # everywhere (away from the critical angle, where F jumps to 1)
     crit = np.abs(np.sqrt(np.maximum(0.0, 1.0 - cos_i ** 2)) - 1.0 / 1.5) < 0.02
-    assert np.median(err[~crit]) < 0.02, np.median(err[~crit])
+    assert np.median(err[~crit]) < 0.01, np.median(err[~crit])  # measured 0.0036; 2.8x (was 0.02)
     print("glass inside: median rel err", float(np.median(err[~crit])), "TIR fraction", float(tir.mean()))
 
 
@@ -160,22 +162,23 @@ def test_glass_exact_fresnel_changes_grazing_pixels_as_predicted(gpu_run, courty
     centre = hit & (cos_view > 0.9)
     assert grazing.sum() > 200 and centre.sum() > 200
     # predicted: sizeable at grazing, where |ΔF| reaches 0.02-0.036
-    assert np.abs(f_e - f_s)[grazing].max() > 0.02
+    assert np.abs(f_e - f_s)[grazing].max() > 0.02  # measured 0.034 (REFERENCES.md: up to 0.036)
     rel_change = np.abs(gpu_diff[grazing]) / np.abs(schlick_img.sum(-1)[grazing])
-    assert np.median(rel_change) > 0.005
+    assert np.median(rel_change) > 0.005  # measured 0.0186
     # the GPU change follows the fp64 prediction pixel by pixel (same sign, same size)
     same_sign = np.sign(gpu_diff[grazing]) == np.sign(ref_diff[grazing])
-    assert same_sign.mean() > 0.9, same_sign.mean()
+    assert same_sign.mean() > 0.9, same_sign.mean()  # measured 0.991
     total = np.abs(gpu_diff[grazing]).sum() / np.abs(ref_diff[grazing]).sum()
-    assert total == pytest.approx(1.0, abs=0.1), total
+    assert total == pytest.approx(1.0, abs=0.05), total  # measured 0.984; bound 3x (was 0.1)
     corr = np.corrcoef(gpu_diff[grazing], ref_diff[grazing])[0, 1]
-    assert corr > 0.9, corr
+    assert corr > 0.9, corr  # measured 0.984
     # towards normal incidence the two models agree (F0 = 0.04 both): a change 10x smaller,
     # as predicted
     centre_change = np.abs(gpu_diff[centre]) / np.abs(schlick_img.sum(-1)[centre])
     centre_pred = np.abs(ref_diff[centre]) / np.abs(ref_s.sum(-1)[centre])
-    assert np.median(centre_change) < 0.1 * np.median(rel_change)
-    assert np.median(centre_change) == pytest.approx(np.median(centre_pred), rel=0.2, abs=2e-4)
+    assert np.median(centre_change) < 0.1 * np.median(rel_change)  # measured 0.089
+    # measured 0.0016519 vs 0.0016446 predicted (0.44 %); bound 2 % (was 20 %, or 2e-4 absolute)
+    assert np.median(centre_change) == pytest.approx(np.median(centre_pred), rel=0.02, abs=2e-5)
     print(f"exact - Schlick at grazing: median pixel change {np.median(rel_change):.4f} "
           f"(centre {np.median(centre_change):.5f}, fp64 {np.median(centre_pred):.5f}), "
           f"sum ratio GPU/fp64 {total:.3f}, correlation {corr:.3f}")
@@ -193,10 +196,11 @@ def test_porcelain_energy_and_limits(gpu_run, courtyard):
     hit, v, n, _ = _geometry(cam)
     cos_view = -(v * n).sum(-1)
     inner = hit & (cos_view > 0.3)
-    np.testing.assert_allclose(porc1[inner], diffuse[inner], rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(porc1[inner], diffuse[inner], rtol=1e-5, atol=1e-7)  # measured: identical
     centre = hit & (cos_view > 0.98)
     f = fresnel.schlick(cos_view[centre], 1.0, 1.5)[:, None]
-    np.testing.assert_allclose(black[centre], f * mirror[centre], rtol=1e-3, atol=1e-6)
+    # measured 1.5e-7 relative (fp32 Fresnel); bound 6.6x (was 1e-3)
+    np.testing.assert_allclose(black[centre], f * mirror[centre], rtol=1e-6, atol=1e-7)
 
 
 def test_negative_scale_keeps_inside_and_outside(gpu_run, courtyard):
@@ -211,4 +215,4 @@ def test_negative_scale_keeps_inside_and_outside(gpu_run, courtyard):
         mirrored = gpu_run(_render, courtyard, cam, glass, radius, flip)[0][0]
         hit, _, _, _ = _geometry(cam, radius)
         err = _rel(mirrored[hit], plain[hit])
-        assert np.median(err) < 1e-3, np.median(err)
+        assert np.median(err) < 4e-6, np.median(err)  # measured 1.0e-6 (fp32); 3.9x (was 1e-3)

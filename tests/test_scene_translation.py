@@ -183,8 +183,10 @@ def test_mirror_sphere_with_negative_scale_and_ortho_camera(addon, bundled_hdris
     ref, inner, bg = _mirror_reference(res, hdri)
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
     assert inner.sum() > 500
-    assert np.median(err[inner]) < 0.025, np.median(err[inner])
-    assert np.median(err[bg]) < 0.005
+    # measured medians 1.3e-3 / 1.2e-3 (mirror) and 2.0e-4 / 1.7e-7 (background); bounds 3x
+    # (were 0.025 and 0.005)
+    assert np.median(err[inner]) < 4e-3, np.median(err[inner])
+    assert np.median(err[bg]) < 6e-4
 
 
 def test_resolution_percentage_lens_shift_and_border(addon, bundled_hdris):
@@ -201,7 +203,8 @@ def test_resolution_percentage_lens_shift_and_border(addon, bundled_hdris):
     assert res.hdr.shape == (h, w, 4)
     ref, inner, bg = _mirror_reference(res, hdri)
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
-    assert np.median(err[inner]) < 0.03 and np.median(err[bg]) < 0.005
+    # measured 1.2e-3 (mirror) and 1.9e-4 (background); bounds 3.4x / 3x (were 0.03 and 0.005)
+    assert np.median(err[inner]) < 4e-3 and np.median(err[bg]) < 6e-4
     # a render border crops the result to the border's pixels, the same pixels as the full frame
     scene.render.use_border = True
     scene.render.use_crop_to_border = True
@@ -236,7 +239,7 @@ def test_holdout_and_transparent_film(addon, bundled_hdris):
     visible = res.hdr[..., 3] > 0
     lum = res.hdr[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
     lw = np.exp(np.mean(np.log(1e-5 + lum[visible])))
-    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-4)
+    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-6)  # measured <= 2.0e-7 (fp32 sums); was 1e-4
     # transparent film: only the sphere is light, the background is empty
     scene.render.film_transparent = True
     cube.is_holdout = False
@@ -247,5 +250,5 @@ def test_holdout_and_transparent_film(addon, bundled_hdris):
     assert (res.display[inner, 3] == 1.0).all() and res.display[inner, :3].mean() > 0.05
     lum = res.hdr[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
     lw = np.exp(np.mean(np.log(1e-5 + lum[res.hdr[..., 3] > 0])))
-    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-4)
+    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-6)  # measured <= 2.0e-7 (fp32 sums); was 1e-4
     assert np.isfinite(res.display).all()
