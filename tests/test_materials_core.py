@@ -35,6 +35,8 @@ def test_white_furnace(name, exact):
     v, n = _views()
     for inside in ((False, True) if name == "GLASS" else (False,)):
         out = brdf.shade(name, v, n, (1.0, 1.0, 1.0), 1.5, white, white_irradiance, inside, exact)
+        # fp64: measured exactly 0 for every BRDF; 1e-12 = a few thousand ulps of rounding room,
+        # nothing a wrong term could hide in (a dropped 1 - F is off by F >= 0.04)
         np.testing.assert_allclose(out, 1.0, atol=1e-12)
 
 
@@ -42,7 +44,8 @@ def test_porcelain_energy_conserving_and_limits():
     v, n = _views()
     c = np.array([0.8, 0.5, 0.2])
     out, f = brdf.porcelain(v, n, c, 1.5, white, white_irradiance)
-    assert (out <= 1.0 + 1e-12).all() and (out >= c - 1e-12).all()  # between base and coat
+    # between base and coat; this and the two equalities below measured exactly 0 (fp64)
+    assert (out <= 1.0 + 1e-12).all() and (out >= c - 1e-12).all()
     np.testing.assert_allclose(out, (1 - f[:, None]) * c + f[:, None], atol=1e-12)
     # no interface (exact Fresnel, ior 1): the plain diffuse BRDF
     np.testing.assert_allclose(brdf.porcelain(v, n, c, 1.0, white, white_irradiance, exact=True)[0],
@@ -60,10 +63,10 @@ def test_glass_total_internal_reflection_from_inside():
 
     out, f = brdf.glass(v, n, (1.0, 1.0, 1.0), 1.5, sky, inside=True)
     assert f[0] < 1.0 and f[1] == 1.0 and f[2] == 1.0
-    np.testing.assert_allclose(out[1:], 1.0)  # only the reflection (upwards) is seen
+    np.testing.assert_allclose(out[1:], 1.0)  # only the reflection (upwards) is seen: measured exact
     # below the critical angle: Schlick with cos θt (core/fresnel.py)
     cos_t = np.sqrt(1 - (1.5 * 0.5) ** 2)
-    assert f[0] == pytest.approx(0.04 + 0.96 * (1 - cos_t) ** 5)
+    assert f[0] == pytest.approx(0.04 + 0.96 * (1 - cos_t) ** 5)  # default rel 1e-6; measured 2e-17 abs
     assert f[0] == pytest.approx(float(fresnel.schlick(np.sqrt(1 - 0.25), 1.5, 1.0)))
 
 
@@ -73,7 +76,7 @@ def test_glass_refraction_direction_follows_snell():
     seen = []
     brdf.glass(v, n, (1.0, 1.0, 1.0), 1.5, lambda d: seen.append(np.array(d)) or white(d))
     t = seen[1]  # [reflection, refraction]
-    assert np.linalg.norm(t) == pytest.approx(1.0)
+    assert np.linalg.norm(t) == pytest.approx(1.0)  # default rel 1e-6; measured 0 and 5.6e-17 (Snell)
     assert np.hypot(t[0], t[1]) == pytest.approx(np.sin(0.6) / 1.5)  # Snell: sin θt = sin θi / n
 
 
