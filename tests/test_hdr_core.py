@@ -10,6 +10,10 @@ from hdribl_addon.core import bloom, exposure, luminance, tonemap
 from hdribl_addon.core.post_settings import PostSettings
 
 
+# Unmarked pytest.approx uses its default rel 1e-6: the closed-form values below measured exact
+# or within 2e-15 of it in fp64.
+
+
 def test_log_average_and_limits():
     rgb = np.ones((4, 4, 3)) * 0.5
     st = luminance.frame_stats(rgb)
@@ -60,11 +64,12 @@ EQ34_CASES = [
 @pytest.mark.parametrize("lw,lmin,lmax,base,alpha,exp_lin", EQ34_CASES)
 def test_eq3_eq4_closed_form_cases(lw, lmin, lmax, base, alpha, exp_lin):
     """Hand-computed cases with Lw != 1, so 4^r vs 2^r and alpha / Lw vs alpha * Lw differ."""
-    # the literals carry 8-9 significant digits: rel 1e-7 is their rounding, fp64 adds ~1e-16
-    assert exposure.auto_key(lw, lmin, lmax, base) == pytest.approx(alpha, rel=1e-7)
+    # the literals carry 8-9 significant digits: measured <= 5.3e-9 relative (their rounding);
+    # bound 2e-8. 2^r instead of 4^r or alpha * Lw is off by 25 % or more in every case.
+    assert exposure.auto_key(lw, lmin, lmax, base) == pytest.approx(alpha, rel=2e-8)
     a, stops = exposure.target_exposure(luminance.LumStats(lmin, lmax, lw, 10, 0), base, -10, 10)
-    assert a == pytest.approx(alpha, rel=1e-7)
-    assert 2.0 ** stops == pytest.approx(exp_lin, rel=1e-7)
+    assert a == pytest.approx(alpha, rel=2e-8)
+    assert 2.0 ** stops == pytest.approx(exp_lin, rel=2e-8)
 
 
 def test_target_exposure_eq4_and_clamp():
@@ -97,7 +102,8 @@ def test_adaptation_is_frame_rate_independent():
     for fps in (24, 30, 60):
         got = _simulate(fps)
         for t, e in ref.items():
-            assert abs(got[t] - e) < 1e-3, (fps, t, got[t], e)
+            # every rate lands on the same 1/720 s grid: measured 0.0 (was 1e-3)
+            assert abs(got[t] - e) < 1e-9, (fps, t, got[t], e)
     # it does move and it does converge
     assert ref[6] == pytest.approx(4.0) and ref[12] < ref[8] < 3.0 and ref[18] > ref[12]
 
@@ -117,9 +123,11 @@ def test_adaptation_is_the_seed_law_at_30fps_and_its_slow_descent_is_true():
     lam = -0.5
     for _ in range(200):  # fixed point of lambda = k (exp(-lambda d) / 2 - 1)
         lam = 0.5 * lam + 0.5 * k * (math.exp(-lam * d) / 2 - 1)
-    assert lam == pytest.approx(-0.80, abs=0.01)
-    assert ours[120] / ours[90] == pytest.approx(math.exp(lam * 1.0), rel=0.05)  # 3 s -> 4 s
-    assert 0.1 < ours[120] < 0.4  # still 1/4 stop away 4 s after the step: the seed's pace
+    assert lam == pytest.approx(-0.80, abs=0.005)  # -0.8014; the docstring's 2 digits round to 0.005
+    # 3 s -> 4 s: measured 6.2e-4 off exp(lambda) (the faster modes have died out); bound 3.2x
+    # (was 5 %)
+    assert ours[120] / ours[90] == pytest.approx(math.exp(lam * 1.0), rel=2e-3)
+    assert 0.1 < ours[120] < 0.4  # still 1/4 stop away 4 s after the step (measured 0.151): the seed's pace
 
 
 def test_adaptation_first_frame_and_spike_do_not_overshoot():
@@ -129,7 +137,7 @@ def test_adaptation_first_frame_and_spike_do_not_overshoot():
     # after a 30 s hitch has integrated 30 s towards it: converged, not overshot
     assert a.step(-5.0, 1 / 60) == pytest.approx(2.0)
     e = a.step(-5.0, 30.0)
-    assert -5.0 <= e <= 2.0 and e == pytest.approx(-5.0, abs=1e-3)
+    assert -5.0 <= e <= 2.0 and e == pytest.approx(-5.0, abs=1e-9)  # measured 3.0e-10 (was 1e-3)
     a = exposure.Adaptation()
     a.step(0.0, 0.0)
     prev = 0.0
@@ -163,7 +171,7 @@ def test_constant_image_stays_constant_through_the_chain():
 
 def test_chain_approximates_a_wide_gaussian():
     """Impulse response of the deepest level of the chain (5 levels, 9 taps) vs the Gaussian of
-    the same variance: measured relative L2 error ~6 %, sigma ~ 48 px."""
+    the same variance: measured relative L2 error 2.0 %, sigma 55.4 px."""
     n = 512
     img = np.zeros((n, n, 1))
     img[n // 2, n // 2] = 1.0
@@ -174,8 +182,8 @@ def test_chain_approximates_a_wide_gaussian():
     resp = bloom.upsample_bilinear(bloom.combine_levels(levels, wts), 1, n, n)
     assert resp.sum() == pytest.approx(1.0, rel=1e-9)
     sigma, err = bloom.gaussian_fit_error(resp)
-    assert 30 < sigma < 70
-    assert err < 0.15, err
+    assert 45 < sigma < 65  # measured 55.4 (was 30 .. 70)
+    assert err < 0.06, err  # measured 0.020; bound 3x (was 0.15)
 
 
 def test_tonemap_curves_and_vignette():
@@ -184,6 +192,7 @@ def test_tonemap_curves_and_vignette():
     out = tonemap.reinhard_luminance(np.array([[[2.0, 2.0, 2.0]]]))
     np.testing.assert_allclose(out, 2.0 / 3.0)
     v = tonemap.vignette(64, 32, 0.5, 0.3, 0.4)
+    # strength 0.5: the corners reach exactly 1 - 0.5 (measured 0.5), the centre 1
     assert v.max() == pytest.approx(1.0) and v.min() > 0.5 - 1e-9 and v[0, 0] < v[16, 32]
     hard = np.array([[[np.nan, np.inf, -np.inf]]])
     for tm in ("REINHARD_RGB", "REINHARD_LUMINANCE", "NONE"):
