@@ -26,19 +26,19 @@ def test_rgbe_round_trip_error_bound():
     for bits, bound in ((8, 0.5 / 128), (16, 0.5 / 32768)):
         y = rgbe.decode(rgbe.encode(x, bits), bits)
         err = (np.abs(y - x).max(-1) / x.max(-1)).max()
-        assert err <= bound * 1.0001, (bits, err)
+        assert err <= bound * 1.0001, (bits, err)  # the analytic bound; measured 0.999997 of it
     assert (np.abs(rgbe.decode(rgbe.encode(x, 8), 8) - x).max(-1) / x.max(-1)).max() <= 0.004  # issue: <= 0.4 %
     # without the +0.5 the same mantissas are off by up to 0.78 %
     q = rgbe.encode(x, 8)
     no_half = q[..., :3] * np.ldexp(1.0, (q[..., 3:] - 136).astype(int))
-    assert (np.abs(no_half - x).max(-1) / x.max(-1)).max() > 0.0077
+    assert (np.abs(no_half - x).max(-1) / x.max(-1)).max() > 0.0077  # measured 0.00778 (bound 1/128)
 
 
 def test_rgbe_zero_and_tiny_and_huge():
     assert np.all(rgbe.encode(np.zeros((1, 3))) == 0)
     assert np.all(rgbe.decode(rgbe.encode(np.full((1, 3), 1e-33))) == 0)  # max < 1e-32 -> zero
     big = rgbe.decode(rgbe.encode(np.array([[1e38, 0.0, 1.0]])))
-    assert np.isfinite(big).all() and abs(big[0, 0] / 1e38 - 1) < 0.004
+    assert np.isfinite(big).all() and abs(big[0, 0] / 1e38 - 1) < 0.004  # RGBE8's bound; measured 2.4e-4
 
 
 def test_filtering_encoded_texels_is_worse_on_a_sharp_bright_edge():
@@ -50,8 +50,8 @@ def test_filtering_encoded_texels_is_worse_on_a_sharp_bright_edge():
         right = (1 - t) * rgbe.decode(q[0:1])[0] + t * rgbe.decode(q[1:2])[0]
         naive = rgbe.filter_encoded_naive(q[:, None], w[:, None])[0]
         exact = (1 - t) * a + t * b
-        assert _rel(right, exact) < 0.004
-        assert _rel(naive, exact) > 0.2, (t, naive, exact)
+        assert _rel(right, exact) < 0.004  # RGBE8's bound; measured 0.0027
+        assert _rel(naive, exact) > 0.5, (t, naive, exact)  # measured >= 0.745 (was > 0.2)
 
 
 def test_fp16_clamped_energy_accounting():
@@ -61,7 +61,7 @@ def test_fp16_clamped_energy_accounting():
     sa = cubemap.equirect_solid_angles(h, w)
     frac = rgbe.fp16_clamped_energy(img, sa)
     lost = (1e6 - rgbe.FP16_MAX) * sa[10, 0] * 3
-    assert abs(frac - lost / (img * sa[..., None]).sum()) < 1e-12 and frac > 0.5
+    assert abs(frac - lost / (img * sa[..., None]).sum()) < 1e-12 and frac > 0.5  # measured 0 (fp64), frac 0.925
     assert rgbe.fp16_clamped_energy(np.ones((h, w, 3)), sa) == 0.0
     assert rgbe.fp16_clamped_energy(np.zeros((h, w, 3)), sa) == 0.0
     assert np.isfinite(rgbe.quantize(img, "FP16")).all()
@@ -128,7 +128,9 @@ def test_gpu_rgbe8_encoding_matches_core(gpu_run):
     q, f = gpu_run(_gpu_cube_encoding, SHIPPED[0])
     ref = rgbe.encode(f, 8)
     same = np.all(q == ref, axis=-1)
-    assert same.mean() > 0.999, same.mean()  # differences: fp32 rounding at mantissa steps
+    # differences would be fp32 rounding at mantissa steps: measured none (1.0); bound 1e-4 of
+    # the texels (was 1e-3)
+    assert same.mean() > 0.9999, same.mean()
     dec = rgbe.decode(q)
     assert (np.abs(dec - f).max(-1) <= 0.5 ** 8 * f.max(-1) * 1.0001 + 1e-30).all()
 

@@ -119,18 +119,23 @@ def test_gpu_naive_rgbe_filter_is_worse_on_sharp_edges(gpu_run):
         assert e["straddling"] > 1000 and e["naive_finite"], (name, e)
         # the default: the decoded texels filtered in fp32 == the fp64 reference up to rounding,
         # and within the RGBE8 quantisation bound (0.39 %) of the exact cube
-        assert e["default_vs_decoded_abs_over_peak"] < 1e-5, (name, e)
+        # measured 1e-6 (1->1000) and 0 (others); bound 4x (was 1e-5)
+        assert e["default_vs_decoded_abs_over_peak"] < 4e-6, (name, e)
+        # the analytic RGBE8 bound; measured 0.43-0.54 of it
         assert e["default_vs_exact_over_bound"] <= 1.0, (name, e)
-        # away from the edge (one exponent under the footprint) the naive path is also right
-        assert e["naive_vs_decoded_median_flat"] < 1e-4, (name, e)
+        # away from the edge (one exponent under the footprint) the naive path is also right:
+        # measured 0.0 (was < 1e-4)
+        assert e["naive_vs_decoded_median_flat"] < 1e-6, (name, e)
     big = errs["1->1000"]
-    assert big["default_vs_decoded_max"] < 1e-3, big
+    assert big["default_vs_decoded_max"] < 1.5e-5, big  # measured 4e-6 (was 1e-3)
     # the naive path at the 1 -> 1000 edge: off by far more than 20 % almost everywhere
+    # (measured median 0.916, max 0.981, min 0.471; fp64 model 0.933, 0.980)
     assert big["naive_vs_decoded_median_at_edge"] > 0.5 and big["naive_vs_decoded_max"] > 0.9, big
     assert big["naive_vs_decoded_min_at_edge"] > 0.2, big
     assert big["naive_fp64_model_median_at_edge"] > 0.5 and big["naive_fp64_model_max"] > 0.9, big
     # exponent toggling at a power of two: a visible error, >> the 0.39 % of RGBE8 itself
+    # (measured naive max 0.45 / 0.49, fp64 model 0.026 / 0.058, i.e. > 6.7 x BOUND)
     for name in ("0.9->1.1", "0.99->1.01"):
         e = errs[name]
-        assert e["default_vs_decoded_max"] < 1e-5, (name, e)
+        assert e["default_vs_decoded_max"] < 1e-6, (name, e)  # measured 0.0 (was 1e-5)
         assert e["naive_vs_decoded_max"] > 5 * BOUND and e["naive_fp64_model_max"] > 5 * BOUND, (name, e)
