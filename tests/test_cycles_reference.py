@@ -55,11 +55,13 @@ def test_background_matches_equirect_lookup(mirror_render):
     assert 0.4 < miss.mean() < 0.7                          # ~57 % of the frame is background
     ref = cubemap.sample_equirect(env, dirs)
     rel = _rel(img[..., :3].astype(np.float64), ref)[miss]
-    assert np.median(rel) < 0.01                            # measured 4e-5
-    assert np.percentile(rel, 99) < 0.02
+    # measured median 4.6e-5, 99th percentile 1.6e-3 (Cycles' 1 spp point-sampled lookup vs the
+    # fp64 bilinear one); bounds ~4x (were 0.01 and 0.02)
+    assert np.median(rel) < 2e-4
+    assert np.percentile(rel, 99) < 6e-3
     # Rows really are bottom-up: the flipped image does not match.
     flipped = _rel(img[::-1, :, :3].astype(np.float64), ref)[miss]
-    assert np.median(flipped) > 0.05
+    assert np.median(flipped) > 0.05  # measured 0.63: a flipped convention is far off
 
 
 def test_mirror_sphere_reflects_environment(mirror_render):
@@ -78,7 +80,7 @@ def test_mirror_sphere_reflects_environment(mirror_render):
     ref = cubemap.sample_equirect(env, refl)
     rel = _rel(img[..., :3].astype(np.float64), ref)[inner]
     assert inner.sum() > 1000
-    assert np.median(rel) < 0.01                            # measured 1.0e-3
+    assert np.median(rel) < 4e-3  # measured 1.0e-3 (was 0.01)
 
 
 def test_camera_model_matches_blender_view_frame(mirror_render):

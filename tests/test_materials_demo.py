@@ -62,8 +62,8 @@ def test_spheres_demo_shows_four_distinct_materials(addon, bundled_hdris):
     assert (w, h) == (1280 * SCALE // 100, 720 * SCALE // 100)
     assert np.isfinite(hdr).all() and np.isfinite(disp).all()
     assert hdr.min() >= 0.0
-    assert disp.mean() > 0.05  # lit
-    assert (disp.min(-1) >= 0.999).mean() < 0.02  # not saturated (auto exposure + Reinhard)
+    assert disp.mean() > 0.05  # lit (measured mean 0.507)
+    assert (disp.min(-1) >= 0.999).mean() < 0.02  # not saturated (auto exposure + Reinhard): measured 0
 
     means = {}
     for brdf, obj in spheres.items():
@@ -74,7 +74,7 @@ def test_spheres_demo_shows_four_distinct_materials(addon, bundled_hdris):
     print({k: np.round(v, 4).tolist() for k, v in means.items()})
     for a, b in itertools.combinations(means, 2):
         d = np.abs(means[a] - means[b]).sum() / (means[a] + means[b]).sum()
-        assert d > 0.02, (a, b, d)
+        assert d > 0.02, (a, b, d)  # measured >= 0.051 (diffuse vs porcelain: F0 = 0.04 apart)
 
 
 def test_exact_fresnel_setting_reaches_the_pipeline(addon):

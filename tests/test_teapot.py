@@ -99,7 +99,7 @@ def test_signed_volume_positive_and_converged():
     assert 25.0 < ref < 27.0                    # ~25.93 (the teapot is open: spout/lid gap)
     vol8 = teapot.signed_volume(*teapot.teapot_mesh(8))
     assert vol8 > 0
-    assert abs(vol8 - ref) / ref < 0.02
+    assert abs(vol8 - ref) / ref < 0.02  # measured 0.0095 (8 vs 64 segments: chord error); 2.1x
     vol4 = teapot.signed_volume(*teapot.teapot_mesh(4))
     # Refinement converges monotonically from below (chords cut inside the convex parts).
     assert vol4 < vol8 < ref
