@@ -17,4 +17,6 @@ def test_every_post_setting_is_a_scene_property_with_the_same_default(f):
     if isinstance(prop, str):  # properties.py uses postponed annotations
         prop = eval(prop, vars(properties))
     default = prop.keywords.get("default")
+    # the property's default as written in properties.py against the dataclass's: equal values;
+    # approx's default rel 1e-6 is rounding room only
     assert default == pytest.approx(f.default) if isinstance(f.default, float) else default == f.default

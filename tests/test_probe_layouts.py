@@ -82,6 +82,8 @@ def test_cross_cells_are_continuous():
 def test_conventions_of_ball_and_crosses():
     """Mirror ball (Cycles): the centre reflects -Y, the top is +Z; angular map likewise; the
     cross's top face is the sky (+Z) and its centre looks along -Y."""
+    # closed-form mappings of exact directions: measured exact in fp64 (allclose's default
+    # rtol 1e-5 / approx's rel 1e-6 are rounding room only)
     u, v = layouts.dir_to_mirrorball(np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]))
     assert np.allclose([u[0], v[0]], 0.5) and abs(u[1] - 0.5) < 1e-12 and v[1] < 0.5
     u, v = layouts.dir_to_angular(np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]))

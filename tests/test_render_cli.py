@@ -37,8 +37,9 @@ def test_demo_render_writes_png_exr_and_stats(tmp_path):
     img = _read(str(png))
     assert img.shape[:2] == (90, 160)
     assert np.isfinite(img).all()
-    assert 0.05 < img[..., :3].mean() < 0.95  # neither black nor saturated
+    assert 0.05 < img[..., :3].mean() < 0.95  # neither black nor saturated (measured mean 0.665)
     hdr = _read(str(exr))
+    # scene-linear, not clipped: measured max 211 (the forest's sky)
     assert hdr.shape == (90, 160, 4) and np.isfinite(hdr).all() and hdr[..., :3].max() > 1.0
     s = json.loads(stats.read_text())
     assert s["probe"]["path"].endswith("forest.exr") and "pass_ms" in s

@@ -134,14 +134,15 @@ def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
     ico_inst = [i for i in instances if i.mesh_key.startswith("Icosphere|")]
     assert len(ico_inst) == 2 and ico_inst[0].mesh_key == ico_inst[1].mesh_key  # one GPU buffer
     xs = sorted(i.matrix[0, 3] for i in ico_inst)
-    assert xs == pytest.approx([0.5, 1.5])
+    assert xs == pytest.approx([0.5, 1.5])  # default rel 1e-6; measured exact
     gn = [i for i in instances if abs(i.matrix[2, 3] + 2.0) < 1e-6 and abs(i.matrix[0, 3]) > 0.5]
     assert len(gn) == 4 and len({i.mesh_key for i in gn}) == 1
     assert b.extractions == len(meshes)
     cube_inst = [i for i in instances if i.mesh_key == cube_keys[0]][0]
     assert [m.brdf for m in cube_inst.materials] == ["MIRROR", "DIFFUSE", "GLASS"]
     # normals are unit length
-    assert np.allclose(np.linalg.norm(cube_mesh.normals, axis=-1), 1.0, atol=1e-4)
+    # float32 normals: measured 6e-8 (half an ulp); bound 1e-6 (was 1e-4)
+    assert np.allclose(np.linalg.norm(cube_mesh.normals, axis=-1), 1.0, atol=1e-6)
     # the whole scene through an orthographic camera looking down at it from the front
     scene = bpy.context.scene
     scene.camera.data.type, scene.camera.data.ortho_scale = "ORTHO", 6.0
@@ -157,6 +158,7 @@ def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
     cam = res.camera
     vp = cam.projection @ cam.view
     bg_only = _render_background_only()
+    # a pixel "differs" above fp32 noise of the same background (1e-4 of values ~0.1-10)
     diff = np.abs(res.hdr[..., :3] - bg_only[..., :3]).sum(-1) > 1e-4
     for center in [(-1.5, 0, 0), (0.5, 0, 0), (1.5, 0, 0), (-1, -1, -2), (1, 1, -2)]:
         c = vp @ np.array([*center, 1.0])
@@ -164,7 +166,7 @@ def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
         y = int((c[1] / c[3] * 0.5 + 0.5) * cam.height)
         assert diff[y - 1:y + 2, x - 1:x + 2].all(), center
     # the three slots of the cube shade differently (mirror / diffuse / glass)
-    assert diff.mean() > 0.05
+    assert diff.mean() > 0.05  # measured 0.23 of the frame
 
 
 @pytest.mark.parametrize("ortho,scale", [(False, (-1.0, 1.0, 1.0)), (True, (1.0, 1.0, 1.0))])

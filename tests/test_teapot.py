@@ -20,6 +20,7 @@ def test_data_table_shape():
     assert p.shape == (32, 4, 4)
     assert p.min() == 0 and p.max() == 305
     # Control hull bounds of the classic data: handle at x = -3, spout control tip 3.525, lid 3.15.
+    # default rtol 1e-7; the classic data's literals, measured exact
     np.testing.assert_allclose(cp.min(axis=0), [-3.0, -2.0, 0.0])
     np.testing.assert_allclose(cp.max(axis=0), [3.525, 2.0, 3.15])
 
@@ -53,8 +54,9 @@ def test_bounding_box_of_classic_teapot():
     lo, hi = v.min(axis=0), v.max(axis=0)
     # Surface (not control hull): the handle reaches x = -3 exactly (interpolated corner), the
     # spout tip lies inside its control hull (3.434 < 3.525); z from the bottom (0) to the knob.
+    # corners interpolate exactly: measured 0 (z top 4.4e-16); bounds the fp64 floor
     assert lo[0] == pytest.approx(-3.0, abs=1e-9)
-    assert 3.42 < hi[0] < 3.44
+    assert 3.42 < hi[0] < 3.44  # measured 3.4335 (16 segments sample the tip, 3.434)
     assert lo[1] == pytest.approx(-2.0, abs=1e-9) and hi[1] == pytest.approx(2.0, abs=1e-9)
     assert lo[2] == pytest.approx(0.0, abs=1e-12) and hi[2] == pytest.approx(3.15, abs=1e-12)
 
