@@ -140,6 +140,14 @@ def test_glass_seen_from_inside_total_internal_reflection(gpu_run, courtyard):
     # everywhere (away from the critical angle, where F jumps to 1)
     crit = np.abs(np.sqrt(np.maximum(0.0, 1.0 - cos_i ** 2)) - 1.0 / 1.5) < 0.02
     assert np.median(err[~crit]) < 0.01, np.median(err[~crit])  # measured 0.0036; 2.8x (was 0.02)
+    # inside the medium Schlick takes cos θt (REFERENCES.md); with cos θi instead, F written out
+    # here, the pixels approaching the critical angle would differ by several per cent
+    refl, refr = radiance(fresnel.reflect(v, n)), radiance(fresnel.refract(v, n, 1.5))
+    f_i = (0.04 + 0.96 * (1.0 - cos_i) ** 5)[..., None]
+    alt = f_i * refl + (1.0 - f_i) * np.asarray(TINT) * refr
+    tell = ~tir & ~crit & (_rel(alt, ref) > 0.05)
+    # measured: 2422 such pixels, cos θi off by a median 14.6 % there, the GPU by 0.46 %; bound 2.2x
+    assert tell.sum() > 200 and np.median(err[tell]) < 0.01, (tell.sum(), np.median(err[tell]))
     print("glass inside: median rel err", float(np.median(err[~crit])), "TIR fraction", float(tir.mean()))
 
 
