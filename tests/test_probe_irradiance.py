@@ -116,6 +116,22 @@ def test_sh9_vs_brute_force_on_every_shipped_probe(capsys):
                                            for k, v in r.items()))
 
 
+def _monte_carlo_irradiance(img, normals, samples=40000, seed=7):
+    """A second integrator: E(n) = π · mean of L over cosine-distributed directions (Malley's
+    method, seeded), L looked up bilinearly in the latlong (core/irradiance.py sums texel
+    centres instead)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for n in normals:
+        u1, u2 = rng.random(samples), rng.random(samples)
+        r, phi = np.sqrt(u1), 2 * np.pi * u2
+        t1 = cubemap.normalize(np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0]))
+        t2 = np.cross(n, t1)
+        d = (r * np.cos(phi))[:, None] * t1 + (r * np.sin(phi))[:, None] * t2 + np.sqrt(1 - u1)[:, None] * n
+        out.append(np.pi * cubemap.sample_equirect(img, d).mean(0))
+    return np.array(out)
+
+
 def _gpu_irradiance(path, rotation):
     from hdribl_addon.gpu import probe_gpu
 
@@ -139,9 +155,17 @@ def test_gpu_probe_irradiance_matches_core(gpu_run, rotation):
     # the same seamless bilinear filter in fp32: measured 1.1e-7 x peak; bound 4.5x (was 1e-5)
     assert np.abs(g_cv - cubemap.sample_cube(data_cv["cube"], DIRS)).max() < 5e-7 * g_cv.max()
     ref = ir.brute_force(ir.reduce_latlong(px, 128, 256), cubemap.rotate_z(DIRS, rotation))
+    # (ref is the integrator the convolution cube was built from: this checks the GPU's filter
+    # and rotation. The integral itself: the seeded Monte Carlo below, the closed-form skies
+    # further down, and test_materials_cycles.py.)
     # measured medians 1.3e-3 (convolution, bound 3x, was 0.01) and 0.037 (SH9's own error, 2.7x)
     assert np.median(ir.relative_error(g_cv, ref)) < 4e-3
     assert np.median(ir.relative_error(g_sh, ref)) < 0.1
+    mc = _monte_carlo_irradiance(ir.reduce_latlong(px, 128, 256), cubemap.rotate_z(DIRS[:48], rotation))
+    rel = np.abs(g_cv[:48] - mc).sum(-1) / mc.sum(-1)
+    # Monte Carlo noise at 40k samples (the sun of courtyard): measured median 0.96 % / 0.72 %,
+    # max 3.5 % / 3.8 % (rotation 0 / 1.1); bounds ~3x
+    assert np.median(rel) < 0.03 and rel.max() < 0.1, (np.median(rel), rel.max())
     assert info["irradiance"]["method"] == "SH9" or info["irradiance"]["method"] == "CONVOLUTION"
 
 
