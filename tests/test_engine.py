@@ -131,6 +131,7 @@ def test_world_environment_mapping_projection_and_packed_image(addon, bundled_hd
     hdri = [p for p in bundled_hdris if "forest" in p][0]
     scene = _scene(hdri, mirror_sphere=False, rotation_z=0.7)
     req = bridge.probe_request(scene)
+    # rotations come through float32 properties (0.7 -> 0.69999999, 1.7e-8 relative): approx's default rel 1e-6
     assert req.path == os.path.normpath(hdri) and req.rotation == pytest.approx(0.7) and req.layout == "LATLONG"
     nt = scene.world.node_tree
     mapping = next(n for n in nt.nodes if n.type == "MAPPING")

@@ -166,7 +166,7 @@ def test_constant_image_stays_constant_through_the_chain():
     s = PostSettings(bloom_threshold=0.0, bloom_softness=0.0, bloom_intensity=1.0, bloom_levels=5)
     img = np.full((37, 53, 3), 0.7)
     out = bloom.bloom_reference(img, 1.0, 1.0, s)
-    np.testing.assert_allclose(out, 0.7, rtol=1e-12)
+    np.testing.assert_allclose(out, 0.7, rtol=1e-12)  # fp64: measured 3.3e-16
 
 
 def test_chain_approximates_a_wide_gaussian():
@@ -180,7 +180,7 @@ def test_chain_approximates_a_wide_gaussian():
     wts = np.zeros(5)
     wts[-1] = 1.0
     resp = bloom.upsample_bilinear(bloom.combine_levels(levels, wts), 1, n, n)
-    assert resp.sum() == pytest.approx(1.0, rel=1e-9)
+    assert resp.sum() == pytest.approx(1.0, rel=1e-9)  # the chain keeps energy: measured exact
     sigma, err = bloom.gaussian_fit_error(resp)
     assert 45 < sigma < 65  # measured 55.4 (was 30 .. 70)
     assert err < 0.06, err  # measured 0.020; bound 3x (was 0.15)
@@ -188,7 +188,7 @@ def test_chain_approximates_a_wide_gaussian():
 
 def test_tonemap_curves_and_vignette():
     c = np.array([[0.0, 1.0, 3.0]])
-    np.testing.assert_allclose(tonemap.reinhard_rgb(c), [[0.0, 0.5, 0.75]])
+    np.testing.assert_allclose(tonemap.reinhard_rgb(c), [[0.0, 0.5, 0.75]])  # exact in fp64 (default rtol 1e-7)
     out = tonemap.reinhard_luminance(np.array([[[2.0, 2.0, 2.0]]]))
     np.testing.assert_allclose(out, 2.0 / 3.0)
     v = tonemap.vignette(64, 32, 0.5, 0.3, 0.4)

@@ -157,8 +157,8 @@ def test_hard_frame_full_chain_is_finite_and_sensible(gpu_run, name):
         assert disp[..., 0].std() < 1e-6
         assert st.alpha == pytest.approx(s.key_base)
     if name == "single_1e6":  # one sun pixel does not blow the frame: the rest stays visible
-        assert np.median(disp[..., 1]) > 0.05
-        assert st.alpha == pytest.approx(s.key_base)  # nor set the key (percentiles)
+        assert np.median(disp[..., 1]) > 0.05  # measured 0.545
+        assert st.alpha == pytest.approx(s.key_base)  # nor set the key (percentiles); exact (r = 0)
 
 
 def test_4k_frame(gpu_run):

@@ -128,7 +128,7 @@ def test_hard_frames_do_not_poison_the_histogram(gpu_run, name):
     alpha, stops = exposure.target_exposure(luminance.robust_stats(st, got), 1.2)
     assert np.isfinite([alpha, stops]).all()
     if name in ("constant", "single_1e6", "black"):  # uniform (to 1 pixel): the 0/0 limit
-        assert alpha == pytest.approx(1.2)
+        assert alpha == pytest.approx(1.2)  # exact: the limit r = 0
     if name == "half_nan":
         pa, pb = luminance.percentiles(img, 1.0, 99.0)
         assert _stops(lo, pa) < BIN_STOPS and _stops(hi, pb) < BIN_STOPS  # design bound; measured 0.017 / 0.0095

@@ -165,6 +165,6 @@ def test_glass_plausible_against_cycles(renders):
     assert np.isfinite(ours).all() and (ours[..., :3] >= 0.0).all()
     rel, ratio, _ = _errors(ours, ref)
     print(f"GLASS: median rel err {np.median(rel):.4f}, mean {rel.mean():.4f}, ratio {ratio:.4f}")
-    assert 0.5 < ratio < 2.0
+    assert 0.5 < ratio < 2.0  # measured 0.992; the bound is the design's factor 2, see the docstring
     assert np.isfinite(rel).all()
 

@@ -89,5 +89,5 @@ def test_exact_fresnel_setting_reaches_the_pipeline(addon):
     mat.hdribl.ior = 1.33
     data = bridge.material_data(mat)
     assert (data.brdf, data.use_exact_fresnel) == ("GLASS", True)
-    assert abs(data.ior - 1.33) < 1e-6
+    assert abs(data.ior - 1.33) < 1e-6  # a float32 property: 1.33 is stored 4e-8 off
     bpy.data.materials.remove(mat)

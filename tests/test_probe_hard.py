@@ -84,7 +84,7 @@ def test_hard_probes_every_storage(gpu_run, tmp_path):
             assert np.abs(r["SH9"] / (np.pi * c) - 1).max() < 1e-6, (name, st)
             assert np.abs(r["CONVOLUTION"] / (np.pi * c) - 1).max() < 1e-6, (name, st)
         if name == "sun":
-            assert info["peak"] == pytest.approx(1e6, rel=1e-6)
+            assert info["peak"] == pytest.approx(1e6, rel=1e-6)  # 1e6 is exact in float32: measured exact
             assert info["fp16_clamped_energy"] > 0.9  # the sun is almost all of the energy: measured 0.934
             assert info["clamped_energy"] == (info["fp16_clamped_energy"] if st == "FP16" else 0.0)
             if st == "FP16":

@@ -78,7 +78,7 @@ def test_single_bright_texel_vs_analytic_sh9():
     assert abs(exact[-1] - 1.0) < 4e-6 and abs(exact[1000]) < 1e-9 and exact.min() >= 0
     # deringing: the windowed reconstruction is >= 0 everywhere and still peaks at the light
     window, cutoff = sh.deringing_window(L)
-    assert 3.0 <= cutoff < 13.0 and window[1] < 1.0
+    assert 3.0 <= cutoff < 13.0 and window[1] < 1.0  # measured cutoff 3.31, window (1, 0.539, 0.062)
     ew = sh.irradiance(L, cubemap.cube_texel_dirs(48).reshape(-1, 3), window)
     assert ew.min() >= -1e-9 * peak  # measured min +1.4e-4 x peak: non-negative, 1e-9 is rounding room
     assert np.argmax(sh.irradiance(L, n, window)[:, 0]) == len(cos) - 1

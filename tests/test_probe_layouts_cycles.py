@@ -115,7 +115,7 @@ def test_mirror_ball_matches_cycles(ball_renders):
     report = {}
     for name, (cyc, d) in views.items():
         keep = d[..., 1] < 0.8  # > 37° from the ball's singular rim direction +Y
-        assert keep.mean() > 0.9, name
+        assert keep.mean() > 0.9, name  # measured 1.0 in every view
         u, v = layouts.dir_to_mirrorball(d)
         direct = layouts.sample_image(ball, u, v)
         hdribl = cubemap.sample_equirect(probe.pixels, d)

@@ -249,7 +249,7 @@ def test_holdout_and_transparent_film(addon, bundled_hdris):
     res = _render()
     assert (res.hdr[~hit] == 0).all() and (res.display[~hit] == 0).all()
     inner = hit & (cos_view > 0.2)
-    assert (res.display[inner, 3] == 1.0).all() and res.display[inner, :3].mean() > 0.05
+    assert (res.display[inner, 3] == 1.0).all() and res.display[inner, :3].mean() > 0.05  # measured 0.435
     lum = res.hdr[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
     lw = np.exp(np.mean(np.log(1e-5 + lum[res.hdr[..., 3] > 0])))
     assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-6)  # measured <= 2.0e-7 (fp32 sums); was 1e-4
