@@ -146,7 +146,7 @@ def _check_writable(opt: str, path: str) -> None:
     # os.access says yes to root on any mount: try a throw-away file instead (deleted at once)
     try:
         tempfile.TemporaryFile(dir=parent).close()
-    except OSError as exc:
+    except OSError:
         what = "folder" if parent == folder else f"cannot create folder {folder!r}: parent"
         raise CLIError(f"{opt} {path!r}: {what} {parent!r} is not writable") from None
 

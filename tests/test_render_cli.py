@@ -90,6 +90,7 @@ BAD_INPUTS = [
     ("non_blend_named_blend", ("--blend", "{t}/notes.blend", *OUTS), "not a .blend file"),
     ("corrupt_blend", ("--blend", "{t}/corrupt.blend", *OUTS), "cannot open .blend file"),
     ("zero_resolution", ("--resolution", "0", "10", *OUTS), "positive"),
+    ("zero_cube_size", ("--cube-size", "0", *OUTS), "--cube-size needs a positive size"),
     ("unknown_format", ("--output", "{t}/o.bmpx"), "unsupported output format"),
     ("hdr_output_png", ("--output", "{t}/o.png", "--hdr-output", "{t}/h.png"), "float format (.exr, .hdr or .tif)"),
     ("output_under_a_file", ("--output", "{t}/afile/o.png", "--stats", "{t}/s.json"), "--output"),
