@@ -252,10 +252,11 @@ def main(argv=None) -> int:
             shutil.rmtree(scratch, ignore_errors=True)
     total = time.perf_counter() - t_all
     w = max(len(m.name) for m, *_ in rows)
+    fw = max(len(m.path) for m, *_ in rows)
     print()
-    print(f"{'mutant':{w}s}  {'file':44s}  {'result':8s}  {'time':>7s}  killed by")
+    print(f"{'mutant':{w}s}  {'file':{fw}s}  {'result':8s}  {'time':>7s}  killed by")
     for m, status, secs, test in rows:
-        print(f"{m.name:{w}s}  {m.path:44s}  {status:8s}  {secs:6.1f}s  {test}")
+        print(f"{m.name:{w}s}  {m.path:{fw}s}  {status:8s}  {secs:6.1f}s  {test}")
     killed = sum(1 for _, status, *_ in rows if status != "SURVIVED")
     print(f"total {total:.0f} s")
     print(f"{killed}/{len(rows)} mutants killed")
