@@ -134,14 +134,15 @@ def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
     ico_inst = [i for i in instances if i.mesh_key.startswith("Icosphere|")]
     assert len(ico_inst) == 2 and ico_inst[0].mesh_key == ico_inst[1].mesh_key  # one GPU buffer
     xs = sorted(i.matrix[0, 3] for i in ico_inst)
-    assert xs == pytest.approx([0.5, 1.5])
+    assert xs == pytest.approx([0.5, 1.5])  # default rel 1e-6; measured exact
     gn = [i for i in instances if abs(i.matrix[2, 3] + 2.0) < 1e-6 and abs(i.matrix[0, 3]) > 0.5]
     assert len(gn) == 4 and len({i.mesh_key for i in gn}) == 1
     assert b.extractions == len(meshes)
     cube_inst = [i for i in instances if i.mesh_key == cube_keys[0]][0]
     assert [m.brdf for m in cube_inst.materials] == ["MIRROR", "DIFFUSE", "GLASS"]
     # normals are unit length
-    assert np.allclose(np.linalg.norm(cube_mesh.normals, axis=-1), 1.0, atol=1e-4)
+    # float32 normals: measured 6e-8 (half an ulp); bound 1e-6 (was 1e-4)
+    assert np.allclose(np.linalg.norm(cube_mesh.normals, axis=-1), 1.0, atol=1e-6)
     # the whole scene through an orthographic camera looking down at it from the front
     scene = bpy.context.scene
     scene.camera.data.type, scene.camera.data.ortho_scale = "ORTHO", 6.0
@@ -157,6 +158,7 @@ def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
     cam = res.camera
     vp = cam.projection @ cam.view
     bg_only = _render_background_only()
+    # a pixel "differs" above fp32 noise of the same background (1e-4 of values ~0.1-10)
     diff = np.abs(res.hdr[..., :3] - bg_only[..., :3]).sum(-1) > 1e-4
     for center in [(-1.5, 0, 0), (0.5, 0, 0), (1.5, 0, 0), (-1, -1, -2), (1, 1, -2)]:
         c = vp @ np.array([*center, 1.0])
@@ -164,7 +166,7 @@ def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
         y = int((c[1] / c[3] * 0.5 + 0.5) * cam.height)
         assert diff[y - 1:y + 2, x - 1:x + 2].all(), center
     # the three slots of the cube shade differently (mirror / diffuse / glass)
-    assert diff.mean() > 0.05
+    assert diff.mean() > 0.05  # measured 0.23 of the frame
 
 
 @pytest.mark.parametrize("ortho,scale", [(False, (-1.0, 1.0, 1.0)), (True, (1.0, 1.0, 1.0))])
@@ -183,8 +185,10 @@ def test_mirror_sphere_with_negative_scale_and_ortho_camera(addon, bundled_hdris
     ref, inner, bg = _mirror_reference(res, hdri)
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
     assert inner.sum() > 500
-    assert np.median(err[inner]) < 0.025, np.median(err[inner])
-    assert np.median(err[bg]) < 0.005
+    # measured medians 1.3e-3 / 1.2e-3 (mirror) and 2.0e-4 / 1.7e-7 (background); bounds 3x
+    # (were 0.025 and 0.005)
+    assert np.median(err[inner]) < 4e-3, np.median(err[inner])
+    assert np.median(err[bg]) < 6e-4
 
 
 def test_resolution_percentage_lens_shift_and_border(addon, bundled_hdris):
@@ -201,7 +205,8 @@ def test_resolution_percentage_lens_shift_and_border(addon, bundled_hdris):
     assert res.hdr.shape == (h, w, 4)
     ref, inner, bg = _mirror_reference(res, hdri)
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
-    assert np.median(err[inner]) < 0.03 and np.median(err[bg]) < 0.005
+    # measured 1.2e-3 (mirror) and 1.9e-4 (background); bounds 3.4x / 3x (were 0.03 and 0.005)
+    assert np.median(err[inner]) < 4e-3 and np.median(err[bg]) < 6e-4
     # a render border crops the result to the border's pixels, the same pixels as the full frame
     scene.render.use_border = True
     scene.render.use_crop_to_border = True
@@ -236,7 +241,7 @@ def test_holdout_and_transparent_film(addon, bundled_hdris):
     visible = res.hdr[..., 3] > 0
     lum = res.hdr[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
     lw = np.exp(np.mean(np.log(1e-5 + lum[visible])))
-    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-4)
+    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-6)  # measured <= 2.0e-7 (fp32 sums); was 1e-4
     # transparent film: only the sphere is light, the background is empty
     scene.render.film_transparent = True
     cube.is_holdout = False
@@ -244,8 +249,8 @@ def test_holdout_and_transparent_film(addon, bundled_hdris):
     res = _render()
     assert (res.hdr[~hit] == 0).all() and (res.display[~hit] == 0).all()
     inner = hit & (cos_view > 0.2)
-    assert (res.display[inner, 3] == 1.0).all() and res.display[inner, :3].mean() > 0.05
+    assert (res.display[inner, 3] == 1.0).all() and res.display[inner, :3].mean() > 0.05  # measured 0.435
     lum = res.hdr[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
     lw = np.exp(np.mean(np.log(1e-5 + lum[res.hdr[..., 3] > 0])))
-    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-4)
+    assert res.stats["post"]["lw"] == pytest.approx(lw, rel=1e-6)  # measured <= 2.0e-7 (fp32 sums); was 1e-4
     assert np.isfinite(res.display).all()
