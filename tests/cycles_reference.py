@@ -47,6 +47,7 @@ if _SCRIPTS not in sys.path:
     sys.path.insert(0, _SCRIPTS)
 
 from demo_scenes import make_world  # noqa: E402, F401  (the Environment Texture world; cr.make_world)
+from hdribl_addon import compat  # noqa: E402
 from hdribl_addon.core.oiio import oiio  # noqa: E402
 
 SCENE_NAME = "hdribl_cycles_reference"
@@ -69,7 +70,7 @@ def _settings(scene):
         (r, "use_file_extension"),
         (scene.view_settings, "view_transform"), (scene.view_settings, "look"),
         (scene.view_settings, "exposure"), (scene.view_settings, "gamma"),
-        (im, "media_type"), (im, "file_format"), (im, "color_depth"), (im, "color_mode"),
+        *((im, name) for name in compat.image_format_fields()), (im, "color_depth"), (im, "color_mode"),
         (im, "exr_codec"),
     ]
 
@@ -136,8 +137,7 @@ def render_cycles_reference(scene, samples: int, width: int, height: int,
             scene.view_settings.look = "None"
             scene.view_settings.exposure = 0.0
             scene.view_settings.gamma = 1.0
-            im.media_type = "IMAGE"
-            im.file_format = "OPEN_EXR"
+            compat.set_image_format(im, "OPEN_EXR")
             im.color_depth = "32"
             im.color_mode = "RGBA"
             im.exr_codec = "ZIP"

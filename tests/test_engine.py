@@ -86,8 +86,10 @@ def test_world_probe_background_and_mirror(addon, bundled_hdris, rotation):
     err = _rel(res.hdr[..., :3].astype(np.float64), ref)
     bg = ~hit  # the mesh is inscribed in the analytic sphere: a miss misses both
     inner = hit & (cos_view > 0.3)  # away from the silhouette
-    assert np.median(err[bg]) < 0.005, np.median(err[bg])
-    assert np.median(err[inner]) < 0.025, np.median(err[inner])
+    # measured medians 5.0e-5 (background, 256 cube resampling) and 2.2e-3 (mirror: tessellated
+    # normals), both rotations; bounds 4x / 3.2x (were 0.005 and 0.025)
+    assert np.median(err[bg]) < 2e-4, np.median(err[bg])
+    assert np.median(err[inner]) < 7e-3, np.median(err[inner])
     assert np.array_equal(res.display, res.hdr)  # NONE, 0 stops, no effects: Combined == HDR
 
 
@@ -130,6 +132,7 @@ def test_world_environment_mapping_projection_and_packed_image(addon, bundled_hd
     hdri = [p for p in bundled_hdris if "forest" in p][0]
     scene = _scene(hdri, mirror_sphere=False, rotation_z=0.7)
     req = bridge.probe_request(scene)
+    # rotations come through float32 properties (0.7 -> 0.69999999, 1.7e-8 relative): approx's default rel 1e-6
     assert req.path == os.path.normpath(hdri) and req.rotation == pytest.approx(0.7) and req.layout == "LATLONG"
     nt = scene.world.node_tree
     mapping = next(n for n in nt.nodes if n.type == "MAPPING")
@@ -174,8 +177,8 @@ def test_animation_adapts_in_scene_time(addon, bundled_hdris, tmp_path):
     assert len(post) == 8
     cur = [p["exposure_stops"] for p in post]
     tgt = [p["target_stops"] for p in post]
-    assert cur[0] == pytest.approx(tgt[0])  # first frame starts at its target
-    assert tgt[2] < tgt[1] - 1.0  # the sky is brighter: a lower target
+    assert cur[0] == pytest.approx(tgt[0])  # first frame starts at its target (measured exact)
+    assert tgt[2] < tgt[1] - 1.0  # the sky is brighter: a lower target (measured 2.93 stops lower)
     assert cur[2] > tgt[2]  # adaptation takes time ...
     assert all(a >= b - 1e-9 for a, b in zip(cur[2:], cur[3:]))  # ... moving down monotonically
     assert all(c >= tgt[-1] - 1e-6 for c in cur)  # never overshooting

@@ -10,6 +10,10 @@ from hdribl_addon.core import bloom, exposure, luminance, tonemap
 from hdribl_addon.core.post_settings import PostSettings
 
 
+# Unmarked pytest.approx uses its default rel 1e-6: the closed-form values below measured exact
+# or within 2e-15 of it in fp64.
+
+
 def test_log_average_and_limits():
     rgb = np.ones((4, 4, 3)) * 0.5
     st = luminance.frame_stats(rgb)
@@ -43,10 +47,38 @@ def test_auto_key_eq3():
     assert exposure.auto_key(1.0 + 1e-5, 0.999, 1.0, 1.2) <= 4.8
 
 
+# eq. (3) and (4) worked by hand (log2 values chosen exact):
+#   Lw, Lmin, Lmax, base -> r = (2 lg Lw - lg Lmin - lg Lmax) / (lg Lmax - lg Lmin), alpha, alpha / Lw
+#   4, 1, 64, 1.2        -> r = (4 - 0 - 6) / 6 = -1/3, alpha = 1.2 * 2^(-2/3) = 0.75595263, 0.18898816
+#   8, 1/2, 32, 1.2      -> r = (6 + 1 - 5) / 6 = 1/3,  alpha = 1.2 * 2^(2/3)  = 1.90488126, 0.23811016
+#   1/4, 2^-10, 1, 1.2   -> r = (-4 + 10 - 0) / 10 = 0.6, alpha = 1.2 * 2^1.2  = 2.75687605, 11.0275042
+#   1/4, 2^-10, 1, 0.18  -> same r, alpha = 0.18 * 2^1.2 = 0.41353141, 1.65412563
+EQ34_CASES = [
+    (4.0, 1.0, 64.0, 1.2, 0.75595263, 0.18898816),
+    (8.0, 0.5, 32.0, 1.2, 1.90488126, 0.23811016),
+    (0.25, 2.0 ** -10, 1.0, 1.2, 2.75687605, 11.0275042),
+    (0.25, 2.0 ** -10, 1.0, 0.18, 0.41353141, 1.65412563),
+]
+
+
+@pytest.mark.parametrize("lw,lmin,lmax,base,alpha,exp_lin", EQ34_CASES)
+def test_eq3_eq4_closed_form_cases(lw, lmin, lmax, base, alpha, exp_lin):
+    """Hand-computed cases with Lw != 1, so 4^r vs 2^r and alpha / Lw vs alpha * Lw differ."""
+    # the literals carry 8-9 significant digits: measured <= 5.3e-9 relative (their rounding);
+    # bound 2e-8. 2^r instead of 4^r or alpha * Lw is off by 25 % or more in every case.
+    assert exposure.auto_key(lw, lmin, lmax, base) == pytest.approx(alpha, rel=2e-8)
+    a, stops = exposure.target_exposure(luminance.LumStats(lmin, lmax, lw, 10, 0), base, -10, 10)
+    assert a == pytest.approx(alpha, rel=2e-8)
+    assert 2.0 ** stops == pytest.approx(exp_lin, rel=2e-8)
+
+
 def test_target_exposure_eq4_and_clamp():
     st = luminance.LumStats(0.01, 100.0, 1.0, 10, 0)
     alpha, stops = exposure.target_exposure(st, 1.2, -10, 10)
     assert 2.0 ** stops == pytest.approx(alpha / 1.0)
+    # clamped at both ends: Lw = 1e-4 wants log2(1.2 / 1e-4) = 13.55 stops, Lw = 1e4 -13.29
+    assert exposure.target_exposure(luminance.LumStats(1e-4, 1e-4, 1e-4, 1, 0), 1.2, -10, 10)[1] == 10.0
+    assert exposure.target_exposure(luminance.LumStats(1e4, 1e4, 1e4, 1, 0), 1.2, -10, 10)[1] == -10.0
     st = luminance.LumStats(luminance.DELTA, luminance.DELTA, luminance.DELTA, 0, 10)
     assert exposure.target_exposure(st, 1.2, -4, 6)[1] == 6.0
 
@@ -70,7 +102,8 @@ def test_adaptation_is_frame_rate_independent():
     for fps in (24, 30, 60):
         got = _simulate(fps)
         for t, e in ref.items():
-            assert abs(got[t] - e) < 1e-3, (fps, t, got[t], e)
+            # every rate lands on the same 1/720 s grid: measured 0.0 (was 1e-3)
+            assert abs(got[t] - e) < 1e-9, (fps, t, got[t], e)
     # it does move and it does converge
     assert ref[6] == pytest.approx(4.0) and ref[12] < ref[8] < 3.0 and ref[18] > ref[12]
 
@@ -90,9 +123,11 @@ def test_adaptation_is_the_seed_law_at_30fps_and_its_slow_descent_is_true():
     lam = -0.5
     for _ in range(200):  # fixed point of lambda = k (exp(-lambda d) / 2 - 1)
         lam = 0.5 * lam + 0.5 * k * (math.exp(-lam * d) / 2 - 1)
-    assert lam == pytest.approx(-0.80, abs=0.01)
-    assert ours[120] / ours[90] == pytest.approx(math.exp(lam * 1.0), rel=0.05)  # 3 s -> 4 s
-    assert 0.1 < ours[120] < 0.4  # still 1/4 stop away 4 s after the step: the seed's pace
+    assert lam == pytest.approx(-0.80, abs=0.005)  # -0.8014; the docstring's 2 digits round to 0.005
+    # 3 s -> 4 s: measured 6.2e-4 off exp(lambda) (the faster modes have died out); bound 3.2x
+    # (was 5 %)
+    assert ours[120] / ours[90] == pytest.approx(math.exp(lam * 1.0), rel=2e-3)
+    assert 0.1 < ours[120] < 0.4  # still 1/4 stop away 4 s after the step (measured 0.151): the seed's pace
 
 
 def test_adaptation_first_frame_and_spike_do_not_overshoot():
@@ -102,7 +137,7 @@ def test_adaptation_first_frame_and_spike_do_not_overshoot():
     # after a 30 s hitch has integrated 30 s towards it: converged, not overshot
     assert a.step(-5.0, 1 / 60) == pytest.approx(2.0)
     e = a.step(-5.0, 30.0)
-    assert -5.0 <= e <= 2.0 and e == pytest.approx(-5.0, abs=1e-3)
+    assert -5.0 <= e <= 2.0 and e == pytest.approx(-5.0, abs=1e-9)  # measured 3.0e-10 (was 1e-3)
     a = exposure.Adaptation()
     a.step(0.0, 0.0)
     prev = 0.0
@@ -115,8 +150,12 @@ def test_adaptation_first_frame_and_spike_do_not_overshoot():
 def test_binomial_weights_and_separable_kernel():
     for taps in (5, 9, 13):
         w = bloom.binomial_weights(taps)
+        # Pascal's row taps - 1 from math.comb, and the 5-tap row written out: 1 4 6 4 1 / 16
+        ref = np.array([math.comb(taps - 1, i) for i in range(taps)], np.float64) / 2.0 ** (taps - 1)
+        np.testing.assert_array_equal(w, ref)  # exact: integers over a power of two
         assert w.sum() == pytest.approx(1.0)
         assert np.isclose((w * (np.arange(taps) - taps // 2) ** 2).sum(), (taps - 1) / 4)
+    np.testing.assert_array_equal(bloom.binomial_weights(5), [1 / 16, 4 / 16, 6 / 16, 4 / 16, 1 / 16])
     rng = np.random.default_rng(1)
     img = rng.random((23, 31, 3))
     np.testing.assert_allclose(bloom.blur_separable(img, 9), bloom.blur_2d(img, bloom.binomial_kernel_2d(9)),
@@ -127,12 +166,12 @@ def test_constant_image_stays_constant_through_the_chain():
     s = PostSettings(bloom_threshold=0.0, bloom_softness=0.0, bloom_intensity=1.0, bloom_levels=5)
     img = np.full((37, 53, 3), 0.7)
     out = bloom.bloom_reference(img, 1.0, 1.0, s)
-    np.testing.assert_allclose(out, 0.7, rtol=1e-12)
+    np.testing.assert_allclose(out, 0.7, rtol=1e-12)  # fp64: measured 3.3e-16
 
 
 def test_chain_approximates_a_wide_gaussian():
     """Impulse response of the deepest level of the chain (5 levels, 9 taps) vs the Gaussian of
-    the same variance: measured relative L2 error ~6 %, sigma ~ 48 px."""
+    the same variance: measured relative L2 error 2.0 %, sigma 55.4 px."""
     n = 512
     img = np.zeros((n, n, 1))
     img[n // 2, n // 2] = 1.0
@@ -141,18 +180,19 @@ def test_chain_approximates_a_wide_gaussian():
     wts = np.zeros(5)
     wts[-1] = 1.0
     resp = bloom.upsample_bilinear(bloom.combine_levels(levels, wts), 1, n, n)
-    assert resp.sum() == pytest.approx(1.0, rel=1e-9)
+    assert resp.sum() == pytest.approx(1.0, rel=1e-9)  # the chain keeps energy: measured exact
     sigma, err = bloom.gaussian_fit_error(resp)
-    assert 30 < sigma < 70
-    assert err < 0.15, err
+    assert 45 < sigma < 65  # measured 55.4 (was 30 .. 70)
+    assert err < 0.06, err  # measured 0.020; bound 3x (was 0.15)
 
 
 def test_tonemap_curves_and_vignette():
     c = np.array([[0.0, 1.0, 3.0]])
-    np.testing.assert_allclose(tonemap.reinhard_rgb(c), [[0.0, 0.5, 0.75]])
+    np.testing.assert_allclose(tonemap.reinhard_rgb(c), [[0.0, 0.5, 0.75]])  # exact in fp64 (default rtol 1e-7)
     out = tonemap.reinhard_luminance(np.array([[[2.0, 2.0, 2.0]]]))
     np.testing.assert_allclose(out, 2.0 / 3.0)
     v = tonemap.vignette(64, 32, 0.5, 0.3, 0.4)
+    # strength 0.5: the corners reach exactly 1 - 0.5 (measured 0.5), the centre 1
     assert v.max() == pytest.approx(1.0) and v.min() > 0.5 - 1e-9 and v[0, 0] < v[16, 32]
     hard = np.array([[[np.nan, np.inf, -np.inf]]])
     for tm in ("REINHARD_RGB", "REINHARD_LUMINANCE", "NONE"):

@@ -24,6 +24,7 @@ def test_data_table_shape():
     assert p.shape == (32, 4, 4)
     assert p.min() == 0 and p.max() == 305
     # Control hull bounds of the classic data: handle at x = -3, spout control tip 3.525, lid 3.15.
+    # default rtol 1e-7; the classic data's literals, measured exact
     np.testing.assert_allclose(cp.min(axis=0), [-3.0, -2.0, 0.0])
     np.testing.assert_allclose(cp.max(axis=0), [3.525, 2.0, 3.15])
 
@@ -49,7 +50,7 @@ def test_no_duplicates_or_degenerates():
     assert len(np.unique(q, axis=0)) == len(v)
     assert np.all((f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2]))
     area2 = np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
-    assert area2.min() > 1e-10
+    assert area2.min() > 1e-10  # measured 5.7e-4: no degenerate triangle
 
 
 def test_bounding_box_of_classic_teapot():
@@ -57,8 +58,9 @@ def test_bounding_box_of_classic_teapot():
     lo, hi = v.min(axis=0), v.max(axis=0)
     # Surface (not control hull): the handle reaches x = -3 exactly (interpolated corner), the
     # spout tip lies inside its control hull (3.434 < 3.525); z from the bottom (0) to the knob.
+    # corners interpolate exactly: measured 0 (z top 4.4e-16); bounds the fp64 floor
     assert lo[0] == pytest.approx(-3.0, abs=1e-9)
-    assert 3.42 < hi[0] < 3.44
+    assert 3.42 < hi[0] < 3.44  # measured 3.4335 (16 segments sample the tip, 3.434)
     assert lo[1] == pytest.approx(-2.0, abs=1e-9) and hi[1] == pytest.approx(2.0, abs=1e-9)
     assert lo[2] == pytest.approx(0.0, abs=1e-12) and hi[2] == pytest.approx(3.15, abs=1e-12)
 
@@ -76,7 +78,7 @@ def test_winding_consistent_across_every_shared_edge():
     shared = counts == 2
     assert np.all(fwd_count[shared] == 1)
     # Most edges are interior (the mesh is one connected surface per part, welded at seams).
-    assert shared.mean() > 0.95
+    assert shared.mean() > 0.95  # measured 0.979
 
 
 def test_normals_point_outward_on_body():
@@ -103,7 +105,7 @@ def test_signed_volume_positive_and_converged():
     assert 25.0 < ref < 27.0                    # ~25.93 (the teapot is open: spout/lid gap)
     vol8 = teapot.signed_volume(*teapot.teapot_mesh(8))
     assert vol8 > 0
-    assert abs(vol8 - ref) / ref < 0.02
+    assert abs(vol8 - ref) / ref < 0.02  # measured 0.0095 (8 vs 64 segments: chord error); 2.1x
     vol4 = teapot.signed_volume(*teapot.teapot_mesh(4))
     # Refinement converges monotonically from below (chords cut inside the convex parts).
     assert vol4 < vol8 < ref
