@@ -6,7 +6,7 @@ PYTHON ?= python3
 BLENDER ?= 5.0
 ENV := $(PYTHON) scripts/blender_env.py
 
-.PHONY: demo test test-4.5 test-5.0 test-5.3 bench extension clean
+.PHONY: demo test test-4.5 test-5.0 test-5.3 mutate bench extension clean
 
 demo:
 	$(ENV) run $(BLENDER) scripts/render.py --scene default --probe courtyard --resolution 1280 720 \
@@ -17,6 +17,10 @@ test:
 
 test-4.5 test-5.0 test-5.3:
 	$(ENV) test --versions $(subst test-,,$@)
+
+# the mutation check (scripts/mutate.py): every mutant of its list must be killed by the tests
+mutate:
+	$(ENV) run $(BLENDER) scripts/mutate.py
 
 bench:
 	$(ENV) run $(BLENDER) scripts/bench.py --json out/bench.json

@@ -1,8 +1,9 @@
 """Mutation check: does the test suite catch realistic bugs?
 
-    .venv/bin/python scripts/mutate.py [--list] [--only NAME ...] [--timeout S] [--keep]
+    make mutate                                   (Blender 5.0's venv; BLENDER=5.3 for another)
+    python3 scripts/blender_env.py run 5.0 scripts/mutate.py [--list] [--only NAME ...] [--timeout S] [--keep]
 
-Copies the repository (without .git, .venv, caches and outputs) to a scratch folder once, then
+Copies the repository (without .git, the venvs, caches and outputs) to a scratch folder once, then
 for each mutant of the curated list below, one at a time: applies one textual replacement to
 one file of the copy (the pattern must occur exactly once, else the script stops with an
 error, so the list stays in step with the code), runs the test files that cover that code
@@ -26,7 +27,7 @@ import time
 from dataclasses import dataclass
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-IGNORE = shutil.ignore_patterns(".git", ".venv", "__pycache__", ".pytest_cache", "out", "dist", "*.pyc")
+IGNORE = shutil.ignore_patterns(".git", ".venv", ".venv-*", "__pycache__", ".pytest_cache", "out", "dist", "*.pyc")
 
 
 @dataclass(frozen=True)
