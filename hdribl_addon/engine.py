@@ -14,6 +14,7 @@ import numpy as np
 
 from . import frames
 from . import scene as bridge
+from .core import exposure_track
 from .core.probe_io import ProbeError
 
 HDR_PASS = "HDR"
@@ -60,12 +61,22 @@ class FinalRender:
         self.bridge.tag_all()  # final renders re-read geometry every frame (animation)
         cam = bridge.render_camera(depsgraph, w, h)
         data = self.bridge.frame(depsgraph, cam, time=t, dt=dt)
+        track = exposure_track.active(scene.name)
+        if track is not None and data.post.exposure_mode == "AUTO":
+            try:
+                data.track_stops = track.exposure_stops(scene.frame_current)
+            except exposure_track.TrackError as exc:
+                raise bridge.BridgeError(str(exc)) from None
         return self.pipeline.render(data, read_hdr=True, read_display=True)
 
 
 def render_final(engine, final: FinalRender, depsgraph) -> None:
     """RenderEngine.render: one frame of ``final`` (the engine instance's state) into the
-    Combined and HDR passes; its statistics go to ``final.log``."""
+    Combined and HDR passes; its statistics go to ``final.log``. Progress goes to
+    ``update_stats`` / ``update_progress`` (Blender's status bar and ``blender -b``'s log)."""
+    frame = depsgraph.scene.frame_current
+    engine.update_stats("", f"HDR IBL: frame {frame}, rendering")
+    engine.update_progress(0.0)
     try:
         result = final.frame(depsgraph)
     except (bridge.BridgeError, ProbeError) as exc:
@@ -93,6 +104,9 @@ def render_final(engine, final: FinalRender, depsgraph) -> None:
     layer.passes["Combined"].rect.foreach_set(np.ascontiguousarray(display).ravel())
     layer.passes[HDR_PASS].rect.foreach_set(np.ascontiguousarray(hdr).ravel())  # added above
     engine.end_result(rr)
+    ms = sum(result.stats.get("pass_ms", {}).values())
+    engine.update_stats("", f"HDR IBL: frame {frame}, done in {ms:.0f} ms")
+    engine.update_progress(1.0)
     final.log.record(result)
     frames.publish(depsgraph.scene, final.log)
 

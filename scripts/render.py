@@ -12,14 +12,32 @@ output folder that cannot be created or written - prints exactly one line
 ``render.py: error: ...`` on stderr and exits with status 2, writing no file: the options and
 the output paths are checked before anything is rendered, and the folders made for the outputs
 are removed again if the render then fails.
+
+Animations and render farms (docs/render-farm.md): ``--frames 1-250`` (also ``1-250:5`` and
+``1,5,10-20``) renders each frame to ``--output`` with its ``#`` run replaced by the zero-padded
+frame number (``out/f_####.png``; without ``#`` and several frames, ``####`` is inserted before
+the extension); ``--hdr-output`` and ``--stats`` take the same patterns. With automatic exposure
+and adaptation on, the exposure of every frame comes from an exposure track
+(hdribl_addon/core/exposure_track.py): computed by a low-resolution pre-pass over the scene's
+whole frame range, saved as JSON beside the output (or to ``--exposure-track``), and reused
+when ``--exposure-track`` names an existing file; so any split of the frames over processes
+renders the same pixels as one process. ``--track-only`` computes the track and renders
+nothing (a farm's first step). Every file is written to a temporary name and renamed;
+``--no-overwrite`` (or the scene's Output > Overwrite off) skips frames whose file exists and
+``--placeholder`` (or Output > Placeholders) claims a frame with an empty file first, so
+several workers can share a folder. ``--output x.exr`` writes a multilayer EXR (Combined and
+HDR passes) with OpenImageIO. ``--set KEY=VALUE`` sets any ``scene.hdribl`` or
+``world.hdribl`` setting (``key_base=0.18``, ``world.storage=RGBE8``).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import re
 import sys
 import tempfile
+import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -69,8 +87,74 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--cube-size", type=int)
     p.add_argument("--no-bloom", action="store_true", help="turn bloom off")
     p.add_argument("--vignette", action="store_true", help="turn the vignette on")
-    p.add_argument("--frame", type=int, help="scene frame to render")
-    return p.parse_args(argv)
+    p.add_argument("--frame", type=int, help="scene frame to render as a still (exposure at its target)")
+    p.add_argument("--frames", metavar="SPEC",
+                   help="frames of the animation to render: A-B, A-B:STEP, or a comma list of those and single frames")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="set a scene.hdribl or world.hdribl setting (repeatable), e.g. key_base=0.18")
+    p.add_argument("--exposure-track", metavar="JSON",
+                   help="exposure track to read (it must exist and match the scene), or where --track-only writes it")
+    p.add_argument("--track-only", action="store_true",
+                   help="compute the exposure track of the scene's frame range and render nothing")
+    p.add_argument("--no-overwrite", action="store_true", help="skip frames whose output file exists")
+    p.add_argument("--placeholder", action="store_true",
+                   help="claim each frame with an empty output file before rendering it (shared folders)")
+    p.add_argument("--quiet", action="store_true", help="print errors only")
+    args = p.parse_args(argv)
+    if args.frames is not None and args.frame is not None:
+        p.error("--frame and --frames cannot be combined")
+    if args.frames is not None:
+        try:
+            args.frame_list = parse_frames(args.frames)
+        except ValueError as exc:
+            p.error(f"argument --frames: {exc}")
+    else:
+        args.frame_list = None
+    return args
+
+
+_FRAME_PART = re.compile(r"^(\d+)(?:-(\d+)(?::(\d+))?)?$")
+
+
+def parse_frames(spec: str) -> list[int]:
+    """'1-8' -> 1..8, '1-8:3' -> 1, 4, 7, '1,3,5-6' -> 1, 3, 5, 6 (order kept, repeats dropped)."""
+    out: list[int] = []
+    for part in spec.replace(" ", "").split(","):
+        m = _FRAME_PART.match(part)
+        if not m:
+            raise ValueError(f"{part!r} is not a frame, A-B or A-B:STEP")
+        a = int(m.group(1))
+        b = int(m.group(2)) if m.group(2) is not None else a
+        step = int(m.group(3)) if m.group(3) is not None else 1
+        if b < a:
+            raise ValueError(f"{part!r}: the range ends before it starts")
+        if step < 1:
+            raise ValueError(f"{part!r}: the step must be at least 1")
+        out += [f for f in range(a, b + 1, step) if f not in out]
+    return out
+
+
+def frame_path(pattern: str, frame: int, several: bool) -> str:
+    """``pattern`` with its last run of '#' replaced by ``frame``, zero-padded to the run's
+    length (Blender's rule); without '#', '####' is inserted before the extension when
+    ``several`` frames share the pattern."""
+    runs = list(re.finditer(r"#+", os.path.basename(pattern)))
+    if not runs:
+        if not several:
+            return pattern
+        root, ext = os.path.splitext(pattern)
+        return f"{root}{frame:04d}{ext}"
+    m = runs[-1]
+    head = len(pattern) - len(os.path.basename(pattern))
+    return pattern[:head + m.start()] + f"{frame:0{m.end() - m.start()}d}" + pattern[head + m.end():]
+
+
+def default_track_path(output: str) -> str:
+    """``out/f_####.png`` -> ``out/f.exposure_track.json`` (beside the output)."""
+    root = os.path.splitext(output)[0]
+    folder, name = os.path.split(root)
+    name = re.sub(r"[#]+", "", name).rstrip("_-. ") or "render"
+    return os.path.join(folder, name + ".exposure_track.json")
 
 
 class CLIError(Exception):
@@ -125,9 +209,17 @@ def main(argv: list[str] | None = None) -> int:
         _release_gpu()
 
 
-def _output_paths(args) -> list[tuple[str, str]]:
-    return [(opt, os.path.abspath(path)) for opt, path in
-            (("--output", args.output), ("--hdr-output", args.hdr_output), ("--stats", args.stats)) if path]
+def _output_paths(args, frame: int | None = None) -> list[tuple[str, str]]:
+    """(option, absolute path) of every output; with --frames, the paths of ``frame`` (default:
+    the first frame of the list)."""
+    several = bool(args.frame_list) and len(args.frame_list) > 1
+    if args.frame_list and frame is None:
+        frame = args.frame_list[0]
+    out = []
+    for opt, path in (("--output", args.output), ("--hdr-output", args.hdr_output), ("--stats", args.stats)):
+        if path:
+            out.append((opt, os.path.abspath(frame_path(path, frame, several) if args.frame_list else path)))
+    return out
 
 
 def _check_writable(opt: str, path: str) -> None:
@@ -164,18 +256,37 @@ def check_inputs(args) -> None:
         raise CLIError("--resolution needs positive sizes")
     if args.cube_size is not None and args.cube_size < 1:
         raise CLIError("--cube-size needs a positive size")
-    paths = _output_paths(args)
-    for opt, path in paths:
+    frames = args.frame_list or [None]
+    paths = [] if args.track_only else _output_paths(args, frames[0])
+    for opt, path in paths + ([] if args.track_only else _output_paths(args, frames[-1])):
         _check_writable(opt, path)
     seen: dict[str, str] = {}
     for opt, path in paths:
         if path in seen:
             raise CLIError(f"{seen[path]} and {opt} name the same file {path!r}")
         seen[path] = opt
+    if args.exposure_track and not args.track_only:
+        if not os.path.isfile(args.exposure_track):
+            raise CLIError(f"exposure track not found: {args.exposure_track!r} (make it with --track-only)")
+        from hdribl_addon.core import exposure_track
+
+        try:
+            args.track = exposure_track.load(args.exposure_track)
+        except exposure_track.TrackError as exc:
+            raise CLIError(str(exc)) from None
+    if args.track_only:  # the track spans the scene's frame range whatever frames are asked
+        _check_writable("--exposure-track", os.path.abspath(_track_path(args)))
+    for text in args.set:
+        if "=" not in text or not text.partition("=")[0].strip():
+            raise CLIError(f"--set needs KEY=VALUE, not {text!r}")
     if args.blend:
         _check_blend(args.blend)
     if args.probe:
         resolve_probe(args.probe)
+
+
+def _track_path(args) -> str:
+    return args.exposure_track or default_track_path(args.output)
 
 
 def _check_blend(path: str) -> None:
@@ -231,13 +342,169 @@ def _release_gpu() -> None:
     run_in_gpu_context(mod.release_all)
 
 
+def _say(args, text: str) -> None:
+    if not args.quiet:
+        print(text, flush=True)
+
+
+def _parse_value(prop, name: str, text: str):
+    """``text`` as a value of the RNA property ``prop``; CLIError for a bad one."""
+    t = prop.type
+    if t == "BOOLEAN":
+        low = text.strip().lower()
+        if low in ("1", "true", "on", "yes"):
+            return True
+        if low in ("0", "false", "off", "no"):
+            return False
+        raise CLIError(f"--set {name}: {text!r} is not a boolean (use true or false)")
+    if t == "ENUM":
+        ids = [item.identifier for item in prop.enum_items]
+        if text not in ids:
+            raise CLIError(f"--set {name}: {text!r} is not one of {', '.join(ids)}")
+        return text
+    if t in ("INT", "FLOAT"):
+        try:
+            value = int(text) if t == "INT" else float(text)
+        except ValueError:
+            raise CLIError(f"--set {name}: {text!r} is not {'an integer' if t == 'INT' else 'a number'}") from None
+        if value != value or not (prop.hard_min <= value <= prop.hard_max):
+            raise CLIError(f"--set {name}: {text!r} is outside {prop.hard_min:g} .. {prop.hard_max:g}")
+        return value
+    if t == "STRING":
+        return text
+    raise CLIError(f"--set {name}: settings of type {t} cannot be set from the command line")
+
+
+def apply_settings(scene, items: list[str]) -> None:
+    """--set KEY=VALUE: KEY a property of scene.hdribl or world.hdribl, optionally prefixed
+    ``scene.`` / ``world.``."""
+    import bpy
+
+    for text in items:
+        key, _, value = text.partition("=")
+        key = key.strip()
+        owner, _, name = key.rpartition(".")
+        kinds = {"scene": bpy.types.Scene.hdribl, "world": bpy.types.World.hdribl}
+        if owner and owner not in kinds:
+            raise CLIError(f"--set {key}: unknown prefix {owner!r} (use scene. or world.)")
+        found = None
+        for kind in ([owner] if owner else ["scene", "world"]):
+            rna = kinds[kind].keywords["type"].bl_rna
+            if name in rna.properties and name not in ("rna_type", "name"):
+                found = kind, rna.properties[name]
+                break
+        if found is None:
+            names = sorted(p.identifier for kind in kinds.values()
+                           for p in kind.keywords["type"].bl_rna.properties if p.identifier not in ("rna_type", "name"))
+            raise CLIError(f"--set: unknown setting {key!r} (known: {', '.join(names)})")
+        kind, prop = found
+        if kind == "world" and scene.world is None:
+            scene.world = bpy.data.worlds.new("World")
+        group = scene.hdribl if kind == "scene" else scene.world.hdribl
+        setattr(group, name, _parse_value(prop, key, value))
+
+
+# settings of scene.hdribl that change the pre-pass's targets or the adaptation: the track's key
+TRACK_SETTINGS = ("exposure_mode", "key_base", "exposure_min", "exposure_max", "use_percentiles", "percentile_low",
+                  "percentile_high", "use_adaptation", "adapt_speed_up", "adapt_speed_down", "adapt_delay")
+
+
+def _file_sha256(path: str) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def track_key(args, scene, req, prepass: tuple[int, int]) -> dict:
+    """What an exposure track depends on (core/exposure_track.py): the scene (its .blend's
+    content, or the demo scene's name), the probe file and its storage, the exposure and
+    adaptation settings, the frame range, the frame rate and the pre-pass size."""
+    s = scene.hdribl
+    key = {"scene": scene.name,
+           "source": (f"blend {os.path.basename(args.blend)} sha256 {_file_sha256(args.blend)}" if args.blend
+                      else f"demo {args.scene}"),
+           "probe": f"{os.path.basename(req.path)} sha256 {_file_sha256(req.path)}",
+           "probe_settings": [req.storage, req.cube_size, round(req.rotation, 9), req.layout],
+           "frame_range": [scene.frame_start, scene.frame_end],
+           "fps": scene.render.fps / scene.render.fps_base,
+           "prepass": list(prepass)}
+    for name in TRACK_SETTINGS:
+        v = getattr(s, name)
+        key[name] = round(v, 9) if isinstance(v, float) else v
+    return key
+
+
+def compute_track(args, scene, frames_mod, track_mod, key: dict):
+    """The low-resolution pre-pass over the scene's whole frame range -> an exposure Track."""
+    import bpy
+
+    r = scene.render
+    old = r.resolution_x, r.resolution_y, r.resolution_percentage, scene.frame_current
+    r.resolution_x, r.resolution_y = key["prepass"]
+    r.resolution_percentage = 100
+    track_mod.use(scene.name, None)
+    targets = []
+    t0 = time.perf_counter()
+    try:
+        for f in range(scene.frame_start, scene.frame_end + 1):
+            scene.frame_set(f)
+            before = frames_mod.of_scene(scene)
+            count = before.count if before is not None else 0
+            _render_call(bpy, write=False)
+            log = frames_mod.of_scene(scene)
+            if log is None or (log is before and log.count == count):
+                raise CLIError(f"the exposure pre-pass produced no frame {f} (see the messages above)")
+            target = log.last.stats["post"]["target_stops"]
+            if target is None:
+                raise CLIError("the exposure pre-pass needs automatic exposure")
+            targets.append(float(target))
+    finally:
+        r.resolution_x, r.resolution_y, r.resolution_percentage = old[:3]
+        scene.frame_set(old[3])
+    s = scene.hdribl
+    stops = track_mod.adapt(targets, key["fps"], s.adapt_speed_up, s.adapt_speed_down, s.adapt_delay,
+                            s.use_adaptation)
+    ms = (time.perf_counter() - t0) * 1000.0
+    return track_mod.Track(key=key, frame_start=scene.frame_start, targets=targets, stops=stops, prepass_ms=ms)
+
+
+def _render_call(bpy, write: bool) -> None:
+    try:
+        bpy.ops.render.render(write_still=write)
+    except RuntimeError as exc:  # the engine's report({'ERROR'}): a bad probe, no camera, ...
+        message = str(exc).strip().splitlines()[-1] if str(exc).strip() else "render failed"
+        raise CLIError(message.removeprefix("Error: ").removeprefix("HDR IBL: ")) from None
+
+
+def _temp_name(path: str) -> str:
+    """A hidden name beside ``path`` for writing it before the rename (same folder: same disk)."""
+    folder, name = os.path.split(path)
+    root, ext = os.path.splitext(name)  # the extension stays last: writers pick the format by it
+    return os.path.join(folder, f".{root}.{os.getpid()}.tmp{ext}")
+
+
+def _claim(path: str) -> bool:
+    """Create an empty placeholder at ``path`` unless a file is there (False: another worker
+    has the frame). O_EXCL makes the claim atomic between workers sharing a folder."""
+    try:
+        os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+    except FileExistsError:
+        return False
+    return True
+
+
 def run(args, made: list[str]) -> int:
     """Render after :func:`check_inputs`; ``made`` collects the folders created for the outputs."""
     import bpy
 
     addon = _load_addon()
-    frames = _sub(addon, "frames")
+    frames_mod = _sub(addon, "frames")
     bridge = _sub(addon, "scene")
+    track_mod = _sub(addon, "core.exposure_track")
 
     if args.blend:
         try:
@@ -270,6 +537,7 @@ def run(args, made: list[str]) -> int:
         s.use_bloom = False
     if args.vignette:
         s.use_vignette = True
+    apply_settings(scene, args.set)
     if args.frame is not None:
         scene.frame_set(args.frame)
     if args.resolution:
@@ -283,44 +551,171 @@ def run(args, made: list[str]) -> int:
     scene.view_settings.gamma = 1.0
     if scene.camera is None:
         raise CLIError("the scene has no active camera")
+    animation = args.frame_list is not None
+    if animation:
+        outside = [f for f in args.frame_list if not scene.frame_start <= f <= scene.frame_end]
+        if outside:
+            raise CLIError(f"frames {args.frames} are outside the scene's frame range "
+                           f"{scene.frame_start}-{scene.frame_end} (first outside: {outside[0]})")
 
     req = bridge.probe_request(scene)
+    # an exposure track: automatic exposure with adaptation, in an animation (or asked for)
+    track = None
+    wants_track = (animation or args.track_only or args.exposure_track) and s.exposure_mode == "AUTO"
+    if wants_track:
+        w, h = bridge.render_size(scene)
+        key = track_key(args, scene, req, track_mod.prepass_size(w, h))
+        track = getattr(args, "track", None)
+        if track is not None:
+            try:
+                track_mod.check_key(track, key, args.exposure_track)
+            except track_mod.TrackError as exc:
+                raise CLIError(str(exc)) from None
+    elif args.track_only:
+        raise CLIError("--track-only needs automatic exposure (--exposure-mode AUTO)")
 
-    out = os.path.abspath(args.output)
-    scene.render.filepath = out
-    scene.render.image_settings.file_format = OUTPUT_FORMATS[os.path.splitext(out)[1].lower()]
+    several = animation and len(args.frame_list) > 1
+    todo = args.frame_list if animation else [scene.frame_current]
+    out_ext = os.path.splitext(args.output)[1].lower()
+    multilayer = out_ext == ".exr"
+    scene.render.image_settings.file_format = OUTPUT_FORMATS[out_ext]
     scene.render.use_file_extension = False
-    for opt, path in _output_paths(args):
-        _make_folder(opt, path, made)
-    frames.capture_images(bool(args.hdr_output))
-    before = frames.of_scene(scene)
-    new = [path for _, path in _output_paths(args) if not os.path.exists(path)]
-    try:
-        bpy.ops.render.render(write_still=True)
-    except RuntimeError as exc:  # the engine's report({'ERROR'}): a bad probe, no camera, ...
-        _remove_new(new)
-        message = str(exc).strip().splitlines()[-1] if str(exc).strip() else "render failed"
-        raise CLIError(message.removeprefix("Error: ").removeprefix("HDR IBL: ")) from None
-    log = frames.of_scene(scene)
-    if log is before or not os.path.isfile(out):
-        _remove_new(new)
+    overwrite = scene.render.use_overwrite and not args.no_overwrite
+    placeholder = args.placeholder or scene.render.use_placeholder
+    if not args.track_only:
+        for f in todo:
+            for opt, path in _output_paths(args, f if animation else None):
+                _make_folder(opt, path, made)
+    if wants_track and track is None:
+        path = os.path.abspath(_track_path(args))
+        _make_folder("--exposure-track", path, made)
+        track = compute_track(args, scene, frames_mod, track_mod, key)
+        try:
+            track.save(path)
+        except OSError as exc:
+            raise CLIError(f"cannot write exposure track {path!r}: {exc.strerror}") from None
+        _say(args, f"render.py: exposure track of frames {track.frame_start}-{track.frame_end} "
+                   f"({key['prepass'][0]}x{key['prepass'][1]} pre-pass, {track.prepass_ms / 1000:.1f} s) -> {path}")
+    if args.track_only:
+        return 0
+    track_mod.use(scene.name, track)
+    frames_mod.capture_images(bool(args.hdr_output) or multilayer)
+    t_start = time.perf_counter()
+    done = skipped = 0
+    for i, f in enumerate(todo):
+        t0 = time.perf_counter()
+        paths = dict(_output_paths(args, f if animation else None))
+        out = paths["--output"]
+        if not overwrite and os.path.exists(out):
+            skipped += 1
+            _say(args, f"render.py: frame {i + 1}/{len(todo)} (scene frame {f}): skipped, {out} exists")
+            continue
+        if placeholder and not (_claim(out) if not overwrite else _touch(out)):
+            skipped += 1
+            _say(args, f"render.py: frame {i + 1}/{len(todo)} (scene frame {f}): skipped, claimed by another worker")
+            continue
+        claimed = out if placeholder else None
+        temps = {opt: _temp_name(p) for opt, p in paths.items()}
+        try:
+            last = _render_frame(args, scene, frames_mod, bpy, f, animation, temps["--output"], multilayer)
+            if args.hdr_output:
+                write_float_image(temps["--hdr-output"], last.hdr)
+            if args.stats:
+                _write_stats(temps["--stats"], last, f, track)
+            for opt, p in paths.items():
+                os.replace(temps[opt], p)
+        except (CLIError, OSError) as exc:
+            for p in temps.values():
+                if os.path.exists(p):
+                    os.remove(p)
+            if claimed and os.path.isfile(claimed) and os.path.getsize(claimed) == 0:
+                os.remove(claimed)  # give the frame back: a later run renders it
+            if not animation or done == 0:
+                _remove_new([p for p in paths.values()])
+            if isinstance(exc, CLIError):
+                raise
+            raise CLIError(f"cannot write output: {exc}") from None
+        done += 1
+        now = time.perf_counter()
+        left = len(todo) - i - 1
+        eta = (now - t_start) / (i + 1) * left
+        ms = sum(last.stats.get("pass_ms", {}).values())
+        if animation:
+            _say(args, f"render.py: frame {i + 1}/{len(todo)} (scene frame {f}) {now - t0:.2f} s, "
+                       f"ETA {eta:.1f} s, exposure {last.stats['post']['exposure_stops']:+.2f} stops -> {out}")
+        else:
+            _say(args, f"render.py: wrote {out} ({scene.render.resolution_x}x{scene.render.resolution_y}, "
+                       f"probe {os.path.basename(req.path)}, GPU passes {ms:.0f} ms)")
+    if animation:
+        _say(args, f"render.py: {done} frames in {time.perf_counter() - t_start:.1f} s"
+                   + (f", {skipped} skipped" if skipped else ""))
+    return 0
+
+
+def _touch(path: str) -> bool:
+    with open(path, "wb"):
+        pass
+    return True
+
+
+def _render_frame(args, scene, frames_mod, bpy, frame: int, animation: bool, temp: str, multilayer: bool):
+    """Render ``frame`` with the display image written to ``temp``; the frame's FrameResult."""
+    if animation:
+        scene.frame_set(frame)
+    before = frames_mod.of_scene(scene)
+    count = before.count if before is not None else 0
+    scene.render.filepath = temp
+    _render_call(bpy, write=not multilayer)
+    log = frames_mod.of_scene(scene)
+    if log is None or (log is before and log.count == count) or (not multilayer and not os.path.isfile(temp)):
         raise CLIError("the engine produced no frame (see the messages above)")
     last = log.last
-    try:
-        if args.hdr_output:
-            write_float_image(os.path.abspath(args.hdr_output), last.hdr)
-        if args.stats:
-            if last.irradiance_error is not None:  # the fp64 estimate, computed on demand (not in the frame)
-                last.stats["probe"]["irradiance"]["error"] = last.irradiance_error()
-            with open(args.stats, "w", encoding="utf-8") as f:
-                json.dump(last.stats, f, indent=2, default=float)
-    except (CLIError, OSError) as exc:  # checked before the render; a full disk still lands here
-        _remove_new(new)
-        raise CLIError(str(exc) if isinstance(exc, CLIError) else f"cannot write output: {exc}") from None
-    ms = sum(last.stats.get("pass_ms", {}).values())
-    print(f"render.py: wrote {out} ({scene.render.resolution_x}x{scene.render.resolution_y}, "
-          f"probe {os.path.basename(req.path)}, GPU passes {ms:.0f} ms)")
-    return 0
+    if multilayer:
+        write_multilayer_exr(temp, {"Combined": last.display, "HDR": last.hdr}, scene.view_layers[0].name)
+    return last
+
+
+def _write_stats(path: str, last, frame: int, track) -> None:
+    stats = dict(last.stats)
+    if last.irradiance_error is not None:  # the fp64 estimate, computed on demand (not in the frame)
+        stats["probe"] = dict(stats["probe"])
+        stats["probe"]["irradiance"] = dict(stats["probe"]["irradiance"], error=last.irradiance_error())
+    stats["frame"] = frame
+    if track is not None:
+        stats["exposure_track"] = {"fingerprint": track.key and _fingerprint(track),
+                                   "target_stops": track.targets[frame - track.frame_start]}
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(stats, f, indent=2, default=float)
+
+
+def _fingerprint(track) -> str:
+    from hdribl_addon.core.exposure_track import fingerprint
+
+    return fingerprint(track.key)
+
+
+def write_multilayer_exr(path: str, passes: dict, layer: str = "ViewLayer") -> None:
+    """Every pass (name -> (h, w, 4) float32, rows bottom-up) in one multilayer EXR with
+    OpenImageIO, channels named ``<layer>.<pass>.R/G/B/A`` as Blender's own multilayer files
+    (Blender's writer drops our HDR pass: docs/platform.md)."""
+    import numpy as np
+
+    from hdribl_addon.core.oiio import oiio
+
+    OIIO = oiio()
+    arrays = [np.asarray(a, dtype=np.float32)[::-1] for a in passes.values()]
+    img = np.ascontiguousarray(np.concatenate(arrays, axis=2))
+    names = [f"{layer}.{name}.{c}" for name, a in zip(passes, arrays) for c in "RGBA"[:a.shape[2]]]
+    spec = OIIO.ImageSpec(img.shape[1], img.shape[0], img.shape[2], OIIO.FLOAT)
+    spec.channelnames = tuple(names)
+    spec.attribute("compression", "zip")
+    out = OIIO.ImageOutput.create(path)
+    if out is None or not out.open(path, spec):
+        raise CLIError(f"cannot write {path!r}: {OIIO.geterror()}")
+    ok = out.write_image(img)
+    out.close()
+    if not ok:
+        raise CLIError(f"cannot write {path!r}: {OIIO.geterror()}")
 
 
 def write_float_image(path: str, rgba) -> None:

@@ -131,6 +131,9 @@ class FrameData:
     time: float = 0.0  # seconds (scene time in renders, wall clock in the viewport)
     dt: float = 0.0  # seconds since the previous frame of the same view (0 = first frame)
     transparent_background: bool = False  # Blender's Film > Transparent: background alpha 0
+    # AUTO exposure: this frame's adapted exposure (stops) from an exposure track
+    # (core/exposure_track.py) instead of the view's own adaptation; None: adapt live
+    track_stops: float | None = None
 
 
 def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:

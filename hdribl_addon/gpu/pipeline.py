@@ -331,7 +331,7 @@ class Pipeline:
             hdr, fb = self._targets(w, h)
             self._scene_pass(frame, draws, blocks, probe.defines, samplers, fb, w, h)
         with clock("post"):  # exposure, bloom, vignette, tone mapping -> display (gpu/post.py)
-            display, post_stats = self.post.run(hdr, frame.post, frame.dt)
+            display, post_stats = self.post.run(hdr, frame.post, frame.dt, frame.track_stops)
             self.display_texture = display
         with clock("readback"):  # only the images asked for
             hdr_np = sl.read_texture(hdr) if read_hdr else None

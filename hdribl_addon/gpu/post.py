@@ -73,6 +73,7 @@ class PostStats:
     passes: list = field(default_factory=list)  # passes that ran, in order
     notes: list = field(default_factory=list)  # settings that were NaN and replaced (clamped())
     reduction: str = ""
+    track: bool = False  # the exposure came from an exposure track (core/exposure_track.py)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -110,11 +111,13 @@ class PostChain:
         self.adaptation = core_exposure.Adaptation()
 
     # --- the passes ---------------------------------------------------------------------
-    def run(self, hdr_tex, settings: PostSettings, dt: float = 0.0):
+    def run(self, hdr_tex, settings: PostSettings, dt: float = 0.0, track_stops: float | None = None):
         """Expose, bloom, vignette and tone-map ``hdr_tex`` (RGBA32F, scene-linear).
 
         ``dt``: seconds since this view's previous frame (0 = first frame / still render:
-        the exposure jumps to its target). Returns (display texture RGBA32F, PostStats).
+        the exposure jumps to its target). ``track_stops``: the adapted exposure of this frame
+        from an exposure track (core/exposure_track.py), used in AUTO instead of this view's
+        own adaptation. Returns (display texture RGBA32F, PostStats).
         """
         s, notes = clamped(settings)  # core/post_settings.py RANGES: no overflow, no NaN
         dt = float(dt) if math.isfinite(dt) else 0.0
@@ -129,7 +132,7 @@ class PostChain:
             with clock("histogram"):
                 hist = self.histogram.run(hdr_tex)
         with clock("exposure"):
-            exposure, lw_ref = self._exposure(s, lum, hist, dt, stats)
+            exposure, lw_ref = self._exposure(s, lum, hist, dt, stats, track_stops)
         bloom = None
         if s.use_bloom:
             bloom = self._bloom(clock, hdr_tex, s, exposure, lw_ref, stats)
@@ -145,7 +148,8 @@ class PostChain:
         """Wait until the GPU has written the last display texture (a 1-texel read-back)."""
         self._fb.read_color(0, 0, 1, 1, 4, 0, "FLOAT")
 
-    def _exposure(self, s: PostSettings, lum: LumStats | None, hist, dt: float, stats: PostStats):
+    def _exposure(self, s: PostSettings, lum: LumStats | None, hist, dt: float, stats: PostStats,
+                  track_stops: float | None = None):
         """(linear exposure, Lw_ref for the bloom threshold); fills the exposure statistics."""
         if lum is None:  # MANUAL: a fixed exposure; AUTO starts at its target next time
             self.adaptation = core_exposure.Adaptation()
@@ -155,7 +159,10 @@ class PostChain:
         stats.frame_lmin, stats.frame_lmax = lum.lmin, lum.lmax
         st = lum if hist is None else core_luminance.robust_stats(lum, hist, s.percentile_low, s.percentile_high)
         alpha, target = core_exposure.target_exposure(st, s.key_base, s.exposure_min, s.exposure_max)
-        if s.use_adaptation:
+        if track_stops is not None:  # adapted once over the whole animation: no state here
+            stops = self.adaptation.reset(float(track_stops))
+            stats.track = True
+        elif s.use_adaptation:
             stops = self.adaptation.step(target, dt, s.adapt_speed_up, s.adapt_speed_down, s.adapt_delay)
             stats.adapting = self.adaptation.adapting(s.adapt_delay)
         else:
