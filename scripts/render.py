@@ -198,15 +198,41 @@ def resolve_probe(value: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(_argv() if argv is None else argv)
     made: list[str] = []
+    quiet = _QuietStdout(args.quiet)
     try:
         check_inputs(args)
-        return run(args, made)
+        with quiet:  # --quiet: Blender's own lines ("Saved: ...") go too, errors stay on stderr
+            return run(args, made)
     except CLIError as exc:
         _remove_made(made)
         print(f"render.py: error: {exc}", file=sys.stderr)
         return 2
     finally:
         _release_gpu()
+
+
+class _QuietStdout:
+    """Send file descriptor 1 (Python's and Blender's C-level prints) to /dev/null while on."""
+
+    def __init__(self, on: bool):
+        self.on, self.saved = on, None
+
+    def __enter__(self):
+        if self.on:
+            sys.stdout.flush()
+            self.saved = os.dup(1)
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, 1)
+            os.close(null)
+        return self
+
+    def __exit__(self, *exc):
+        if self.saved is not None:
+            sys.stdout.flush()
+            os.dup2(self.saved, 1)
+            os.close(self.saved)
+            self.saved = None
+        return False
 
 
 def _output_paths(args, frame: int | None = None) -> list[tuple[str, str]]:
