@@ -587,7 +587,8 @@ def run(args, made: list[str]) -> int:
     req = bridge.probe_request(scene)
     # an exposure track: automatic exposure with adaptation, in an animation (or asked for)
     track = None
-    wants_track = (animation or args.track_only or args.exposure_track) and s.exposure_mode == "AUTO"
+    wants_track = ((animation or args.track_only or args.exposure_track) and s.exposure_mode == "AUTO"
+                   and (s.use_adaptation or args.track_only or args.exposure_track))
     if wants_track:
         w, h = bridge.render_size(scene)
         key = track_key(args, scene, req, track_mod.prepass_size(w, h))
@@ -707,11 +708,21 @@ def _write_stats(path: str, last, frame: int, track) -> None:
         stats["probe"] = dict(stats["probe"])
         stats["probe"]["irradiance"] = dict(stats["probe"]["irradiance"], error=last.irradiance_error())
     stats["frame"] = frame
+    stats["process"] = {"rss_mb": _rss_mb()}  # resident memory after the frame (long runs stay flat)
     if track is not None:
         stats["exposure_track"] = {"fingerprint": track.key and _fingerprint(track),
                                    "target_stops": track.targets[frame - track.frame_start]}
     with open(path, "w", encoding="utf-8") as f:
         json.dump(stats, f, indent=2, default=float)
+
+
+def _rss_mb() -> float | None:
+    """The process's resident memory in MB (Linux /proc; None elsewhere)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def _fingerprint(track) -> str:
