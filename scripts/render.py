@@ -342,13 +342,6 @@ def _make_folder(opt: str, path: str, made: list[str]) -> None:
         made.append(d)
 
 
-def _remove_new(paths: list[str]) -> None:
-    """Remove the output files a failed run wrote (only those that did not exist before it)."""
-    for path in paths:
-        if os.path.isfile(path):
-            os.remove(path)
-
-
 def _remove_made(made: list[str]) -> None:
     """Undo :func:`_make_folder` after a failed render: remove the folders it made, if empty."""
     for d in reversed(made):
@@ -449,9 +442,12 @@ def track_key(args, scene, req, prepass: tuple[int, int]) -> dict:
     """What an exposure track depends on (core/exposure_track.py): the scene (its .blend's
     content, or the demo scene's name), the probe file and its storage, the exposure and
     adaptation settings, the frame range, the frame rate and the pre-pass size."""
+    import bpy
+
     s = scene.hdribl
+    blend = args.blend or bpy.data.filepath  # --blend, or the file Blender opened (blender -b x.blend)
     key = {"scene": scene.name,
-           "source": (f"blend {os.path.basename(args.blend)} sha256 {_file_sha256(args.blend)}" if args.blend
+           "source": (f"blend {os.path.basename(blend)} sha256 {_file_sha256(blend)}" if blend
                       else f"demo {args.scene}"),
            "probe": f"{os.path.basename(req.path)} sha256 {_file_sha256(req.path)}",
            "probe_settings": [req.storage, req.cube_size, round(req.rotation, 9), req.layout],
@@ -657,8 +653,8 @@ def run(args, made: list[str]) -> int:
                     os.remove(p)
             if claimed and os.path.isfile(claimed) and os.path.getsize(claimed) == 0:
                 os.remove(claimed)  # give the frame back: a later run renders it
-            if not animation or done == 0:
-                _remove_new([p for p in paths.values()])
+            # the final names were never written (only renamed to once complete): frames
+            # finished before this one, and files of earlier runs, stay as they are
             if isinstance(exc, CLIError):
                 raise
             raise CLIError(f"cannot write output: {exc}") from None
@@ -710,7 +706,7 @@ def _write_stats(path: str, last, frame: int, track) -> None:
     stats["frame"] = frame
     stats["process"] = {"rss_mb": _rss_mb()}  # resident memory after the frame (long runs stay flat)
     if track is not None:
-        stats["exposure_track"] = {"fingerprint": track.key and _fingerprint(track),
+        stats["exposure_track"] = {"fingerprint": _fingerprint(track),
                                    "target_stops": track.targets[frame - track.frame_start]}
     with open(path, "w", encoding="utf-8") as f:
         json.dump(stats, f, indent=2, default=float)
