@@ -11,6 +11,7 @@ import pytest
 
 from hdribl_addon.core import cubemap, fresnel, probe_io
 from geometry import sphere_hits
+from helpers import render_frame
 
 W, H = 160, 100
 
@@ -53,15 +54,7 @@ def _scene(hdri, mirror_sphere=True, rotation_z=0.0):
     return scene
 
 
-def _render(scene):
-    from hdribl_addon import frames
 
-    frames.capture_images(True)
-    before = frames.of_scene(scene)
-    bpy.ops.render.render()
-    log = frames.of_scene(scene)
-    assert log is not before and log.count == 1
-    return log.last
 
 
 def _rel(a, b):
@@ -74,7 +67,7 @@ def test_world_probe_background_and_mirror(addon, bundled_hdris, rotation):
 
     hdri = [p for p in bundled_hdris if "sunrise" in p][0]
     scene = _scene(hdri, rotation_z=rotation)
-    res = _render(scene)
+    res = render_frame(scene)
     assert res.stats["probe"]["path"] == os.path.normpath(hdri)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     cam = bridge.render_camera(depsgraph, W, H)
@@ -119,7 +112,7 @@ def test_tiny_frames_are_finite_with_every_effect(addon, bundled_hdris, size):
     s = scene.hdribl
     s.exposure_mode, s.tonemap, s.use_bloom, s.use_vignette = "AUTO", "REINHARD_RGB", True, True
     scene.world.hdribl.cube_size = 64
-    res = _render(scene)
+    res = render_frame(scene)
     assert res.display.shape == (size[1], size[0], 4)
     assert np.isfinite(res.display).all() and np.isfinite(res.hdr).all()
     assert (res.display[..., :3] >= 0).all() and (res.display[..., :3] <= 1.0).all()

@@ -25,6 +25,7 @@ import pytest
 
 from hdribl_addon.core import probe_io, probe_store
 from hdribl_addon.core.oiio import oiio
+from helpers import write_image
 
 SEED = 20261215
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -36,19 +37,6 @@ N_PROBES, N_CLIP, N_SCALES, N_EXPOSURE, N_CACHE, N_REWRITE = 400, 120, 120, 300,
 
 
 # --- helpers ---------------------------------------------------------------------------------
-
-def write_image(path, img, orientation=None):
-    OIIO = oiio()
-    img = np.ascontiguousarray(img, np.float32)
-    spec = OIIO.ImageSpec(img.shape[1], img.shape[0], 3, OIIO.FLOAT)
-    if orientation is not None:
-        spec.attribute("Orientation", int(orientation))
-    out = OIIO.ImageOutput.create(str(path))
-    assert out is not None, OIIO.geterror()
-    assert out.open(str(path), spec), out.geterror()
-    out.write_image(img)
-    out.close()
-    return str(path)
 
 
 # EXIF / TIFF orientation: how a file stores an image that displays as ``a`` (the inverse of

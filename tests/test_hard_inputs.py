@@ -13,23 +13,10 @@ import pytest
 
 from hdribl_addon.core import probe_io, probe_store
 from hdribl_addon.core.oiio import oiio
+from helpers import render_frame as render
+from helpers import write_image
 
 W, H = 48, 27
-
-
-def write_image(path, img, orientation=None):
-    """``img`` (h, w, 3) rows top-first, written with OpenImageIO as float."""
-    OIIO = oiio()
-    img = np.ascontiguousarray(img, np.float32)
-    spec = OIIO.ImageSpec(img.shape[1], img.shape[0], 3, OIIO.FLOAT)
-    if orientation is not None:
-        spec.attribute("Orientation", int(orientation))
-    out = OIIO.ImageOutput.create(str(path))
-    assert out is not None, OIIO.geterror()
-    assert out.open(str(path), spec), out.geterror()
-    out.write_image(img)
-    out.close()
-    return str(path)
 
 
 def write_pfm_by_hand(path, img):
@@ -176,15 +163,7 @@ def scene_with_probe(probe_path, size=(W, H)):
     return scene
 
 
-def render(scene):
-    from hdribl_addon import frames
 
-    frames.capture_images(True)
-    before = frames.of_scene(scene)
-    bpy.ops.render.render()
-    log = frames.of_scene(scene)
-    assert log is not before and log.count == 1
-    return log.last
 
 
 def test_pfm_render_matches_exr_render(addon, tmp_path):
