@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from hdribl_addon.core import probe_io, probe_store
-from hdribl_addon.core.oiio import oiio
 from helpers import render_frame as render
 from helpers import write_image
 
