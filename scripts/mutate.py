@@ -168,6 +168,13 @@ MUTANTS = [
            "e = tgt + (e - tgt) * 2.0 ** (-max(speed, 0.0) * h)",
            "e = tgt + (e - tgt) * 2.0 ** (-max(speed, 0.0) * 2.0 * h)", ("tests/test_hdr_core.py",),
            "eq. 6 integrated at twice the speed"),
+    # --- batch rendering: the exposure track ---------------------------------------------------
+    Mutant("exposure_track_ignored", A + "gpu/post.py",
+           "if track_stops is not None:  # adapted once over the whole animation",
+           "if False:  # adapted once over the whole animation", ("tests/test_batch.py",),
+           "frames adapt live instead of reading the exposure track (a split render differs)"),
+    Mutant("track_adapt_half_frame_rate", A + "core/exposure_track.py", "dt = 1.0 / fps", "dt = 2.0 / fps",
+           ("tests/test_batch.py",), "the track adapts at half the scene's frame rate"),
     # --- engine ------------------------------------------------------------------------------------
     Mutant("viewport_skips_bloom_and_auto_exposure", A + "engine.py",
            "        self.meshes = data.meshes\n",
