@@ -148,8 +148,14 @@ def test_split_render_equals_one_process(anim, tmp_path):
               "--exposure-track", anim["track"])
     r2 = _run("--blend", anim["blend"], *RES, "--frames", "5-8", "--output", str(split / "f_####.exr"))
     assert r1.returncode == 0 and r2.returncode == 0, (r1.stderr[-2000:], r2.stderr[-2000:])
-    stops = [json.loads((one / f"s_{f:04d}.json").read_text())["post"]["exposure_stops"] for f in range(1, 9)]
-    assert max(stops) - min(stops) > 1.0, stops  # adaptation really moves the exposure
+    stats = [json.loads((one / f"s_{f:04d}.json").read_text())["post"] for f in range(1, 9)]
+    stops = [p["exposure_stops"] for p in stats]
+    assert max(stops) - min(stops) > 1.0, stops  # the pan really moves the exposure
+    # ... and adaptation acts: the exposures are the track's adapted ones, which lag the frames'
+    # own targets (measured up to 1.5 stops behind), not the targets themselves
+    track = json.loads(open(anim["track"]).read())["frames"]
+    assert stops == pytest.approx([t["exposure_stops"] for t in track], abs=1e-9)
+    assert max(abs(p["exposure_stops"] - p["target_stops"]) for p in stats) > 0.5, stats
     for f in range(1, 9):
         a, b = _layers(str(one / f"f_{f:04d}.exr")), _layers(str(split / f"f_{f:04d}.exr"))
         assert sorted(a) == sorted(b)
