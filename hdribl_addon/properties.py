@@ -64,6 +64,13 @@ IRRADIANCES = (
     ("CONVOLUTION", "Convolution Cube", "The report's cosine-convolved cube map (16 texels per face): 0.2-1 % mean error on the shipped probes"),
     ("SH9", "Spherical Harmonics", "Nine coefficients (Ramamoorthi and Hanrahan), windowed so they are never negative: faster to build, 2-24 % mean error under a sun"),
 )
+STREAK_TYPES = (
+    ("STAR", "Star", "Eight rays: horizontal, vertical and diagonal (Kawase's sunny cross)"),
+    ("CROSS", "Cross", "Four diagonal rays, as a cross-screen filter"),
+    ("SNOW_CROSS", "Snow Cross", "Six rays, one of them vertical, like a snowflake"),
+    ("VERTICAL_SLITS", "Vertical Slits", "Two vertical rays, as through a vertical slit aperture"),
+    ("CUSTOM", "Custom", "The number of rays set below"),
+)
 BRDFS = (
     ("MIRROR", "Mirror", "Perfect mirror: the probe seen in the reflection direction, tinted by the colour"),
     ("GLASS", "Glass", "Refraction and reflection mixed by Fresnel's term"),
@@ -154,6 +161,12 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     use_vignette: BoolProperty(
         name="Vignette",
         description="Darken the frame towards its corners",
+        default=False,
+        update=_tag_redraw,
+    )
+    use_streaks: BoolProperty(
+        name="Light Streaks",
+        description="Star-shaped glare from bright points (Kawase's directional blurs of the bright-pass, at a quarter of the resolution)",
         default=False,
         update=_tag_redraw,
     )
@@ -289,6 +302,70 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         min=3,
         max=13,
         step=2,
+        update=_tag_redraw,
+    )
+    streak_type: EnumProperty(
+        name="Type",
+        description="Shape of the glare: number and angle of its rays",
+        items=STREAK_TYPES,
+        default="STAR",
+        update=_tag_redraw,
+    )
+    streak_rays: IntProperty(
+        name="Rays",
+        description="Number of rays of the Custom type, evenly spaced around the highlight",
+        default=6,
+        min=1,
+        max=16,
+        update=_tag_redraw,
+    )
+    streak_rotation: FloatProperty(
+        name="Rotation",
+        description="Angle added to the rays of the type (counter-clockwise)",
+        default=0.0,
+        subtype="ANGLE",
+        update=_tag_redraw,
+    )
+    streak_threshold: FloatProperty(
+        name="Threshold",
+        description="Luminance above which pixels streak, as a multiple of the frame's log-average luminance",
+        default=8.0,
+        min=0.0,
+        soft_max=100.0,
+        update=_tag_redraw,
+    )
+    streak_intensity: FloatProperty(
+        name="Intensity",
+        description="Weight of the streaks added to the image (the energy of the bright-pass, spread along the rays)",
+        default=0.5,
+        min=0.0,
+        soft_max=4.0,
+        update=_tag_redraw,
+    )
+    streak_attenuation: FloatProperty(
+        name="Attenuation",
+        description="Fraction of the light kept per texel along a ray (Kawase's a): closer to 1 gives longer streaks",
+        default=0.95,
+        min=0.0,
+        max=1.0,
+        subtype="FACTOR",
+        update=_tag_redraw,
+    )
+    streak_passes: IntProperty(
+        name="Passes",
+        description="Blur passes per ray: the streak is 4^passes texels of the quarter-resolution level long",
+        default=3,
+        min=1,
+        max=4,
+        update=_tag_redraw,
+    )
+    streak_color_shift: FloatProperty(
+        name="Colour Shift",
+        description="Tint of the far segments of each streak (warm, then purple and blue), as in a lens's colour fringes",
+        default=0.5,
+        min=0.0,
+        max=1.0,
+        subtype="FACTOR",
         update=_tag_redraw,
     )
     vignette_strength: FloatProperty(

@@ -84,8 +84,10 @@ def test_panels_draw(rendered, mode):
     scene, _last = rendered
     scene.hdribl.exposure_mode = mode
     scene.hdribl.use_bloom = scene.hdribl.use_vignette = True
+    scene.hdribl.streak_type = "CUSTOM"
     drawn = []
     _draw_all(scene, drawn)
+    assert "streak_threshold" in drawn and "streak_rays" in drawn
     assert "exposure" in drawn and "tonemap" in drawn and "brdf" in drawn and "ior" in drawn
     assert ("key_base" in drawn) == (mode == "AUTO")
     assert "bloom_threshold" in drawn and "vignette_strength" in drawn

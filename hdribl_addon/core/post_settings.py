@@ -48,6 +48,16 @@ class PostSettings:
     vignette_strength: float = 0.5  # darkening at the corners (0 = none, 1 = black)
     vignette_radius: float = 0.6  # normalised radius (centre 0, corner 1) where it starts
     vignette_softness: float = 0.4  # width of the transition, normalised radius
+    # --- light streaks / star glare (Kawase 2003; core/streaks.py) --------------------------
+    use_streaks: bool = False
+    streak_type: str = "STAR"  # CROSS | SNOW_CROSS | STAR | VERTICAL_SLITS | CUSTOM
+    streak_rays: int = 6  # rays of the CUSTOM type
+    streak_rotation: float = 0.0  # radians, added to the type's base angle
+    streak_threshold: float = 8.0  # bright-pass threshold, in multiples of the log-average Lw
+    streak_intensity: float = 0.5  # weight of the streaks added to the image
+    streak_attenuation: float = 0.95  # a of Kawase's weights a^(b^pass s)
+    streak_passes: int = 3  # passes per ray: the streak is 4^passes texels of the 1/4 level long
+    streak_color_shift: float = 0.5  # tint of the streak's far segments (0 = white)
 
 
 # Hard ranges of the numeric settings, applied in the maths (PostChain.run) whatever set them
@@ -76,6 +86,13 @@ RANGES = {
     "vignette_strength": (0.0, 1.0),
     "vignette_radius": (0.0, 1.5),
     "vignette_softness": (0.0, 1.5),
+    "streak_rays": (1, 16),
+    "streak_rotation": (-1e4, 1e4),
+    "streak_threshold": (0.0, 1e6),
+    "streak_intensity": (0.0, 1000.0),
+    "streak_attenuation": (0.0, 1.0),
+    "streak_passes": (1, 4),
+    "streak_color_shift": (0.0, 1.0),
 }
 
 

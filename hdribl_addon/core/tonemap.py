@@ -1,7 +1,7 @@
 """Tone curves, vignette and the final combine of the post chain (fp64 reference of
 shaders/post_tonemap_frag.glsl).
 
-Order of the final pass: sanitize -> (+ bloom) -> x exposure, sanitize -> x vignette -> curve.
+Order of the final pass: sanitize -> (+ bloom) (+ streaks) -> x exposure, sanitize -> x vignette -> curve.
 * eq. (2) of Jorge & Frishert 2007, per channel: c / (c + 1) (the seed's choice: more saturated);
 * eq. (1), on luminance with the colour ratios kept: c * Ld / L, Ld = L / (L + 1)
   (Reinhard et al. 2002, eq. 3 without the white point);
@@ -58,11 +58,13 @@ def apply_curve(c, tonemap: str) -> np.ndarray:
     return c
 
 
-def combine(hdr, exposure: float, settings, bloom=None) -> np.ndarray:
+def combine(hdr, exposure: float, settings, bloom=None, streaks=None) -> np.ndarray:
     """fp64 reference of the final pass on an (h, w, 3|4) frame -> (h, w, 3)."""
     c = sanitize(np.asarray(hdr)[..., :3], clamp_negative=settings.tonemap != "NONE")
     if bloom is not None:
         c = c + np.asarray(bloom, np.float64)[..., :3]
+    if streaks is not None:  # core/streaks.py streaks_reference (already times intensity)
+        c = c + np.asarray(streaks, np.float64)[..., :3]
     c = sanitize(c * float(exposure))  # a huge radiance x a large exposure stays finite
     if settings.use_vignette:
         h, w = c.shape[:2]

@@ -9,7 +9,11 @@
     bloom_down{k}   L_k = 2x2 box of B_(k-1), k = 2..n                       [use_bloom]
     bloom_up{k}     U_k = w_k B_k + bilinear U_(k+1) (U_n = w_n B_n), k = n-1..1  [use_bloom, n > 1]
     bloom_energy    reads the smallest level B_n (a few hundred texels)      [use_bloom]
-    final           sanitize + bloom U_1 + exposure + vignette + tone curve  [always]
+    streak_prefilter  bright-pass, 4x4 mean -> the 1/4 level S              [use_streaks]
+    streak{r}.{p}   ray r, pass p: 4 samples at step 4^p along the ray; the last
+                    pass adds the ray / rays to the accumulation (Kawase 2003)  [use_streaks]
+    streak_energy   reads the accumulation (1/16 of the frame's texels)      [use_streaks]
+    final           sanitize + bloom U_1 + streaks + exposure + vignette + tone curve  [always]
 MANUAL mode runs no reduction: the bloom threshold then uses the Lw that AUTO would map to
 the same exposure with alpha = key_base (Lw_ref = key_base / exposure).
 
@@ -22,6 +26,7 @@ import math
 from dataclasses import asdict, dataclass, field
 
 from ..core import bloom as core_bloom
+from ..core import streaks as core_streaks
 from ..core import exposure as core_exposure
 from ..core.luminance import LumStats
 from ..core.post_settings import STOPS_LIMIT, PostSettings, clamped
@@ -31,11 +36,12 @@ from . import shader_lib as sl
 from .passes import PassClock
 from .post_bloom import BloomChain
 from .post_histogram import Histogram
+from .post_streaks import Streaks
 
 MAX_BLOOM_LEVELS = 6
 
 
-def final_spec(tonemap: str, bloom_levels: int, vignette: bool) -> sl.ShaderSpec:
+def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: bool = False) -> sl.ShaderSpec:
     samplers = [(0, "FLOAT_2D", "hdr")]
     defines = [(f"TONEMAP_{tonemap}", 1)]
     push = [("FLOAT", "exposure")]
@@ -43,6 +49,10 @@ def final_spec(tonemap: str, bloom_levels: int, vignette: bool) -> sl.ShaderSpec
         samplers.append((1, "FLOAT_2D", "bloom"))
         defines.append(("USE_BLOOM", 1))
         push.append(("FLOAT", "bloom_scale"))
+    if streaks:
+        samplers.append((2, "FLOAT_2D", "streaks"))
+        defines.append(("USE_STREAKS", 1))
+        push.append(("FLOAT", "streak_scale"))
     if vignette:
         defines.append(("USE_VIGNETTE", 1))
         push.append(("VEC4", "vignette"))
@@ -69,6 +79,7 @@ class PostStats:
     lw: float | None = None  # log-average luminance
     valid_fraction: float | None = None  # pixels with finite luminance
     bloom_energy: float | None = None  # mean scene-linear luminance added by the bloom
+    streak_energy: float | None = None  # mean scene-linear luminance added by the streaks
     adapting: bool = False  # exposure still moving (viewport: keep redrawing)
     passes: list = field(default_factory=list)  # passes that ran, in order
     notes: list = field(default_factory=list)  # settings that were NaN and replaced (clamped())
@@ -90,6 +101,7 @@ class PostChain:
         self.reduction = post_reduce.Reduction(reduction)
         self.bloom = BloomChain()
         self.histogram = Histogram()
+        self.streaks = Streaks()
         self.adaptation = core_exposure.Adaptation()
         self.sync_timing = False  # True: finish each pass before timing it (bench)
         self._size = None
@@ -133,10 +145,13 @@ class PostChain:
         bloom = None
         if s.use_bloom:
             bloom = self._bloom(clock, hdr_tex, s, exposure, lw_ref, stats)
+        streaks = None
+        if s.use_streaks:
+            streaks = self._streaks(clock, hdr_tex, s, lw_ref, stats)
         w, h = hdr_tex.width, hdr_tex.height
         out, fb = self._targets(w, h)
         with clock("final", lambda: fb):
-            self._final(hdr_tex, s, exposure, bloom, fb, w, h)
+            self._final(hdr_tex, s, exposure, bloom, streaks, fb, w, h)
         stats.passes = list(clock.ms)
         stats.pass_ms = clock.ms
         return out, stats
@@ -190,17 +205,35 @@ class PostChain:
             stats.bloom_energy = self.bloom.energy() * float(s.bloom_intensity)
         return self.bloom.result()
 
-    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, fb, w: int, h: int) -> None:
-        sh = sl.shader(final_spec(s.tonemap, 0 if bloom is None else len(self.bloom.levels), bool(s.use_vignette)))
+    def _streaks(self, clock: PassClock, hdr_tex, s: PostSettings, lw_ref: float, stats: PostStats):
+        """The light-streak passes (core/streaks.py, Kawase 2003); returns the accumulation."""
+        st = self.streaks
+        st.targets(hdr_tex.width, hdr_tex.height)
+        with clock("streak_prefilter", lambda: st.fb("src")):
+            st.prefilter(hdr_tex, max(float(s.streak_threshold), 0.0) * lw_ref)
+        angles = core_streaks.rays(s)
+        passes = int(s.streak_passes)
+        for r, theta in enumerate(angles):
+            for p in range(passes):
+                with clock(f"streak{r + 1}.{p + 1}", lambda: st.fb(st.last)):
+                    st.ray_pass(theta, p, passes, s.streak_attenuation, s.streak_color_shift, len(angles))
+        with clock("streak_energy"):
+            stats.streak_energy = st.energy() * float(s.streak_intensity)
+        return st.result()
 
-        def bind(sh):
-            sh.uniform_sampler("hdr", hdr_tex)
-            sh.uniform_float("exposure", float(exposure))
-            if bloom is not None:
-                sh.uniform_sampler("bloom", bloom)
-                sh.uniform_float("bloom_scale", float(s.bloom_intensity))  # level weights are in U_1
-            if s.use_vignette:
-                sh.uniform_float("vignette", [float(s.vignette_strength), float(s.vignette_radius),
-                                              float(s.vignette_softness), w / h])
-
-        sl.draw_fullscreen(sh, fb, w, h, bind)
+    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, streaks, fb, w: int, h: int) -> None:
+        sh = sl.shader(final_spec(s.tonemap, 0 if bloom is None else len(self.bloom.levels), bool(s.use_vignette),
+                                  streaks is not None))
+        samplers = {"hdr": hdr_tex}
+        floats = {"exposure": float(exposure)}
+        if bloom is not None:
+            samplers["bloom"] = bloom
+            floats["bloom_scale"] = float(s.bloom_intensity)  # level weights are in U_1
+        if streaks is not None:
+            samplers["streaks"] = streaks
+            floats["streak_scale"] = float(s.streak_intensity)
+        if s.use_vignette:
+            floats["vignette"] = [float(s.vignette_strength), float(s.vignette_radius),
+                                  float(s.vignette_softness), w / h]
+        # samplers first, then the push constants (shader_lib._check_bindable, Blender 5.1+)
+        sl.draw_fullscreen(sh, fb, w, h, lambda sh: sl.bind_inputs(sh, samplers, floats))

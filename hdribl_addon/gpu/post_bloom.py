@@ -15,7 +15,7 @@ FORMAT = "RGBA16F"
 
 PREFILTER = sl.ShaderSpec(
     name="hdribl_bloom_prefilter",
-    sources=("post_common.glsl", "post_bloom_prefilter_frag.glsl"),
+    sources=("post_common.glsl", "post_bright.glsl", "post_bloom_prefilter_frag.glsl"),
     samplers=((0, "FLOAT_2D", "hdr"),),
     push=(("FLOAT", "threshold"), ("FLOAT", "knee"), ("FLOAT", "exposure")),
 )

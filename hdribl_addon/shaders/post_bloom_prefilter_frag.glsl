@@ -3,12 +3,7 @@
  * fireflies (Jimenez 2014). Reference: core/bloom.py bright_pass, downsample_karis. */
 vec3 bright(vec3 c)
 {
-  c = max(sanitize(c), vec3(0.0));
-  float l = luminance(c);
-  float s = clamp(l - threshold + knee, 0.0, 2.0 * knee);
-  s = s * s / (4.0 * knee + 1e-20);
-  float w = l > 0.0 ? clamp(max(s, l - threshold) / max(l, 1e-20), 0.0, 1.0) : 0.0;
-  return c * w;
+  return bright_pass(c, threshold, knee); /* post_bright.glsl */
 }
 
 void main()

@@ -1,4 +1,4 @@
-/* Final pass: sanitize -> + bloom -> x exposure -> x vignette -> tone curve (Jorge & Frishert
+/* Final pass: sanitize -> + bloom -> + streaks -> x exposure -> x vignette -> tone curve (Jorge & Frishert
  * 2007, eq. 1 and 2); core/tonemap.py combine() is the fp64 reference. exposure = linear
  * multiplier. Output is display-referred linear: Blender's 'Standard' view transform applies
  * the sRGB encoding. */
@@ -12,6 +12,10 @@ void main()
 #ifdef USE_BLOOM
   /* U_1 of the upsample chain (post_bloom_up_frag.glsl), bilinear at this pixel's centre */
   c += bloom_scale * texture(bloom, gl_FragCoord.xy / (2.0 * vec2(textureSize(bloom, 0)))).rgb;
+#endif
+#ifdef USE_STREAKS
+  /* the light-streak accumulation (1/4 resolution, post_streak_frag.glsl), bilinear here */
+  c += streak_scale * texture(streaks, gl_FragCoord.xy / (4.0 * vec2(textureSize(streaks, 0)))).rgb;
 #endif
   /* sanitize again: radiance up to float32's 3.4e38 (or a half-float bloom level that
    * overflowed) times a large exposure is Inf, and Inf / (Inf + 1) would be NaN */

@@ -138,18 +138,38 @@ class _EffectPanel(HDRIBLPanel):
         self.layout.prop(context.scene.hdribl, self.toggle, text="")
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        s = context.scene.hdribl
-        layout.active = getattr(s, self.toggle)
-        _props(layout, s, self.fields)
+        _draw_effect(self.layout, context.scene.hdribl, self.toggle, self.fields)
+
+
+def _draw_effect(layout, s, toggle: str, fields) -> None:
+    """An effect panel's body: its settings, greyed out while the effect is off."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    layout.active = getattr(s, toggle)
+    _props(layout, s, fields)
 
 
 class RENDER_PT_hdribl_bloom(_EffectPanel, bpy.types.Panel):
     bl_label = "Bloom"
     toggle = "use_bloom"
     fields = ("bloom_threshold", "bloom_softness", "bloom_intensity", "bloom_levels", "bloom_falloff", "bloom_taps")
+
+
+class RENDER_PT_hdribl_streaks(_EffectPanel, bpy.types.Panel):
+    bl_label = "Light Streaks"
+    toggle = "use_streaks"
+    fields = ("streak_type", "streak_rotation", "streak_threshold", "streak_intensity", "streak_attenuation",
+              "streak_passes", "streak_color_shift")
+
+    def draw(self, context):
+        s = context.scene.hdribl
+        _draw_effect(self.layout, s, self.toggle, self.fields)
+        if s.streak_type == "CUSTOM":
+            self.layout.prop(s, "streak_rays")
+        last = _last_frame(context.scene)
+        if last is not None and last.stats["post"]["streak_energy"] is not None:
+            self.layout.label(text=f"Last frame: streaks added {last.stats['post']['streak_energy']:.4g} (mean luminance)",
+                              icon="INFO")
 
 
 class RENDER_PT_hdribl_vignette(_EffectPanel, bpy.types.Panel):
@@ -189,7 +209,8 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
             _props(layout, m, ("ior", "use_exact_fresnel"))
 
 
-classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
+classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_streaks,
+           RENDER_PT_hdribl_vignette,
            RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
 
 

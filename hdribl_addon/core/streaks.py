@@ -1,0 +1,142 @@
+"""Light streaks / star glare (Kawase 2003, "Frame Buffer Postprocessing Effects in
+DOUBLE-S.T.E.A.L (Wreckless)", GDC): fp64 reference of gpu/post_streaks.py.
+
+* Source: the bright-pass of the frame (core/bloom.py bright_pass, threshold T = streak_threshold
+  * Lw, soft knee KNEE * T) averaged over 4x4 blocks: the streaks run at 1/4 resolution
+  (DOWNSCALE), as Kawase's did. Odd sizes clamp to the edge (ceil(n / 4) texels).
+* One ray in direction d (unit vector at angle theta, in texels of the 1/4 level, y up):
+  P passes, pass p = 0..P-1 with step b^p (b = SAMPLES = 4 samples per pass):
+      out_p(x) = sum_{s=0}^{b-1} w_{p,s} in_p(x - s b^p d),   w_{p,s} ~ a^(b^p s)
+  (Kawase's weights a^(b^pass * s), a = streak_attenuation), sampled bilinearly with
+  clamp-to-edge. Because the offsets s b^p of the P passes are the base-b digits of
+  k = 0..b^P - 1, the P passes together are exactly the 1-D kernel a^k, k = 0..b^P - 1 along
+  the ray (tests/test_streaks.py checks this against the closed form): a streak b^P texels
+  long (64 at P = 3 = 256 full-resolution pixels) that decays exponentially from the source.
+  The light spreads *towards* +d: the ray points away from the highlight at angle theta.
+* Each pass's weights are normalised to sum 1, so a ray keeps the energy of its source (up to
+  what leaves the frame); the streak image is the mean of the rays, so it carries the source's
+  energy once, times streak_intensity: the bookkeeping reported as PostStats.streak_energy.
+* Colour shift: in the last pass (the streak's far segments) sample s is tinted with
+  mix(1, TINTS[s], streak_color_shift) and the weights are normalised per channel (energy is
+  kept in each channel): white at the highlight, warm, then purple and blue along the streak,
+  the colour fringes of Kawase's star filters.
+* Presets (streak_type) after Kawase's glare types: rays and base angle (degrees); the user's
+  streak_rotation is added. CUSTOM uses streak_rays.
+* The final pass adds intensity * bilinear(streaks) at each full-resolution pixel centre
+  (core/bloom.py upsample_bilinear with k = 2).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import bloom as core_bloom
+from .luminance import REC709
+
+SAMPLES = 4  # b: samples per pass (Kawase: 4); the step of pass p is b^p texels
+DOWNSCALE = 4  # the streak level is 1/4 of the frame (core_bloom.upsample_bilinear k = 2)
+KNEE = 0.5  # soft knee half-width as a fraction of the threshold (as the bloom's default)
+# per-sample tints of the last pass (the far segments of the streak), at colour shift 1
+TINTS = ((1.0, 1.0, 1.0), (1.0, 0.6, 0.35), (0.7, 0.4, 1.0), (0.35, 0.6, 1.0))
+# streak_type -> (rays, base angle in degrees); CUSTOM: (streak_rays, 0)
+PRESETS = {
+    "CROSS": (4, 45.0),  # the cross-screen filter: two diagonal lines
+    "SNOW_CROSS": (6, 90.0),  # a six-pointed snowflake with one vertical line
+    "STAR": (8, 0.0),  # Kawase's "sunny cross": horizontal, vertical and diagonals
+    "VERTICAL_SLITS": (2, 90.0),  # a vertical slit aperture: one line up and down
+}
+
+
+def rays(settings) -> list[float]:
+    """Ray angles in radians (y up, counter-clockwise from +x) of ``settings``."""
+    n, base = PRESETS.get(settings.streak_type, (int(settings.streak_rays), 0.0))
+    n = min(max(int(n), 1), 16)
+    rot = float(settings.streak_rotation)
+    rot = math.remainder(rot, 2.0 * math.pi) if math.isfinite(rot) else 0.0
+    return [math.radians(base) + rot + 2.0 * math.pi * r / n for r in range(n)]
+
+
+def pass_weights(p: int, attenuation: float, color_shift: float = 0.0) -> np.ndarray:
+    """(SAMPLES, 3) weights of pass ``p``: a^(b^p s), tinted when ``color_shift`` > 0 (the
+    caller passes it for the last pass only), normalised per channel to sum 1."""
+    a = min(max(float(attenuation), 0.0), 1.0)
+    w = np.array([a ** (SAMPLES ** p * s) for s in range(SAMPLES)], np.float64)
+    t = 1.0 + (np.asarray(TINTS, np.float64) - 1.0) * min(max(float(color_shift), 0.0), 1.0)
+    w = w[:, None] * t
+    return w / w.sum(axis=0, keepdims=True)
+
+
+def level_size(width: int, height: int) -> tuple[int, int]:
+    return -(-int(width) // DOWNSCALE), -(-int(height) // DOWNSCALE)
+
+
+def prefilter(hdr, threshold: float) -> np.ndarray:
+    """Bright-pass (soft knee KNEE * threshold) averaged over edge-clamped 4x4 blocks."""
+    bright = core_bloom.bright_pass(hdr, threshold, KNEE)
+    h, w = bright.shape[:2]
+    lw, lh = level_size(w, h)
+    out = np.zeros((lh, lw, 3))
+    for dy in range(DOWNSCALE):
+        yi = np.minimum(np.arange(lh) * DOWNSCALE + dy, h - 1)
+        for dx in range(DOWNSCALE):
+            xi = np.minimum(np.arange(lw) * DOWNSCALE + dx, w - 1)
+            out += bright[yi][:, xi]
+    return out / DOWNSCALE ** 2
+
+
+def sample_bilinear(img, dx: float, dy: float) -> np.ndarray:
+    """``img`` sampled bilinearly (clamp to edge) at every texel centre shifted by (dx, dy)
+    texels: what texture(src, (gl_FragCoord.xy + (dx, dy)) / size) returns."""
+    h, w = img.shape[:2]
+
+    def axis(n, d):
+        p = np.arange(n) + d  # (centre + d) - 0.5 in texel-index space
+        i0 = np.floor(p).astype(np.int64)
+        f = p - i0
+        return np.clip(i0, 0, n - 1), np.clip(i0 + 1, 0, n - 1), f
+
+    y0, y1, fy = axis(h, dy)
+    x0, x1, fx = axis(w, dx)
+    fx, fy = fx[None, :, None], fy[:, None, None]
+    top = img[y0][:, x0] * (1 - fx) + img[y0][:, x1] * fx
+    bot = img[y1][:, x0] * (1 - fx) + img[y1][:, x1] * fx
+    return top * (1 - fy) + bot * fy
+
+
+def ray(src, theta: float, passes: int, attenuation: float, color_shift: float) -> np.ndarray:
+    """One ray: ``passes`` directional passes of ``src`` (the 1/4 level)."""
+    cur = np.asarray(src, np.float64)
+    d = (math.cos(theta), math.sin(theta))
+    for p in range(passes):
+        w = pass_weights(p, attenuation, color_shift if p == passes - 1 else 0.0)
+        step = float(SAMPLES ** p)
+        out = np.zeros_like(cur)
+        for s in range(SAMPLES):
+            out += w[s] * sample_bilinear(cur, -s * step * d[0], -s * step * d[1])
+        cur = out
+    return cur
+
+
+def streak_level(src, settings) -> np.ndarray:
+    """Mean of the rays at 1/4 resolution (before intensity)."""
+    angles = rays(settings)
+    passes = int(settings.streak_passes)
+    acc = np.zeros_like(np.asarray(src, np.float64))
+    for theta in angles:
+        acc += ray(src, theta, passes, settings.streak_attenuation, settings.streak_color_shift) / len(angles)
+    return acc
+
+
+def energy(level) -> float:
+    """Mean luminance of a level (what PostStats.streak_energy reports, times intensity)."""
+    return float((np.asarray(level, np.float64)[..., :3] @ np.asarray(REC709)).mean())
+
+
+def streaks_reference(hdr, lw_ref: float, settings, return_level: bool = False):
+    """fp64 streak image (h, w, 3), already times streak_intensity, of an HDR frame."""
+    hdr = np.asarray(hdr)
+    h, w = hdr.shape[:2]
+    level = streak_level(prefilter(hdr, settings.streak_threshold * lw_ref), settings)
+    out = float(settings.streak_intensity) * core_bloom.upsample_bilinear(level, 2, w, h)
+    return (out, level) if return_level else out

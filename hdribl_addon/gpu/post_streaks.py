@@ -1,0 +1,111 @@
+"""Light streaks / star glare on the GPU (Kawase 2003): bright-pass to a 1/4-resolution level,
+then per ray ``passes`` directional passes (4 bilinear samples each, step 4^pass), the last
+one averaging the ray into an accumulation target. The final pass adds the accumulation,
+bilinear at each full-resolution pixel (post_tonemap_frag.glsl USE_STREAKS).
+
+Targets are RGBA32F: a 1e6 sun keeps its energy (no FP16 clamp), so the reported energy is
+the energy added. fp64 reference: core/streaks.py.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..core import streaks as core_streaks
+from . import shader_lib as sl
+
+FORMAT = "RGBA32F"
+
+PREFILTER = sl.ShaderSpec(
+    name="hdribl_streak_prefilter",
+    sources=("post_common.glsl", "post_bright.glsl", "post_streak_prefilter_frag.glsl"),
+    samplers=((0, "FLOAT_2D", "hdr"),),
+    push=(("FLOAT", "threshold"), ("FLOAT", "knee")),
+)
+_PASS_PUSH = (("VEC2", "step_px"), ("VEC4", "w_r"), ("VEC4", "w_g"), ("VEC4", "w_b"))
+PASS = sl.ShaderSpec(
+    name="hdribl_streak_pass",
+    sources=("post_streak_frag.glsl",),
+    samplers=((0, "FLOAT_2D", "src"),),
+    push=_PASS_PUSH,
+)
+PASS_ACCUMULATE = sl.ShaderSpec(
+    name="hdribl_streak_pass_acc",
+    sources=("post_streak_frag.glsl",),
+    samplers=((0, "FLOAT_2D", "src"), (1, "FLOAT_2D", "acc")),
+    push=_PASS_PUSH + (("FLOAT", "acc_scale"),),
+    defines=(("ACCUMULATE", 1),),
+)
+
+
+class Streaks:
+    """The 1/4-resolution targets (rebuilt when the frame size changes) and the passes."""
+
+    def __init__(self):
+        self._key = None
+        self.size = (0, 0)
+        self.t = {}  # name -> (texture, framebuffer): src, a, b (ray ping-pong), acc0, acc1
+        self.acc = "acc0"  # the accumulation holding the last result
+        self.last = "src"  # the target the last pass wrote (PassClock's finish)
+
+    def targets(self, w: int, h: int):
+        import gpu
+
+        size = core_streaks.level_size(w, h)
+        if self._key != size:
+            self.t = {}
+            for name in ("src", "a", "b", "acc0", "acc1"):
+                tex = gpu.types.GPUTexture(size, format=FORMAT)
+                self.t[name] = (tex, gpu.types.GPUFrameBuffer(color_slots=(tex,)))
+            self._key = self.size = size
+        return self.t
+
+    def fb(self, name: str):
+        return self.t[name][1]
+
+    def prefilter(self, hdr_tex, threshold: float) -> None:
+        sh = sl.shader(PREFILTER)
+        sl.draw_fullscreen(sh, self.fb("src"), *self.size, lambda s: sl.bind_inputs(
+            s, {"hdr": hdr_tex}, {"threshold": float(threshold), "knee": core_streaks.KNEE * float(threshold)}))
+        with self.fb("acc0").bind():
+            self.fb("acc0").clear(color=(0.0, 0.0, 0.0, 0.0))
+        self.acc = "acc0"
+
+    def ray_pass(self, theta: float, p: int, passes: int, attenuation: float, color_shift: float,
+                 rays: int) -> str:
+        """Pass ``p`` of the ray at angle ``theta``; returns the name of the target written."""
+        last = p == passes - 1
+        w = core_streaks.pass_weights(p, attenuation, color_shift if last else 0.0)
+        step = float(core_streaks.SAMPLES ** p)
+        src = "src" if p == 0 else ("a" if p % 2 == 1 else "b")
+        floats = {"step_px": (step * math.cos(theta), step * math.sin(theta)),
+                  "w_r": [float(x) for x in w[:, 0]], "w_g": [float(x) for x in w[:, 1]],
+                  "w_b": [float(x) for x in w[:, 2]]}
+        samplers = {"src": self.t[src][0]}
+        if last:
+            dst = "acc1" if self.acc == "acc0" else "acc0"
+            samplers["acc"] = self.t[self.acc][0]
+            floats["acc_scale"] = 1.0 / rays
+            spec = PASS_ACCUMULATE
+        else:
+            dst = "a" if p % 2 == 0 else "b"
+            spec = PASS
+        sl.draw_fullscreen(sl.shader(spec), self.fb(dst), *self.size,
+                           lambda s: sl.bind_inputs(s, samplers, floats))
+        if last:
+            self.acc = dst
+        self.last = dst
+        return dst
+
+    def result(self):
+        return self.t[self.acc][0]
+
+    def energy(self) -> float:
+        """Mean luminance of the accumulated streaks (scene-linear, before intensity): the
+        energy they add per full-resolution pixel (read back: 1/16 of the frame's texels)."""
+        w, h = self.size
+        buf = self.fb(self.acc).read_color(0, 0, w, h, 4, 0, "FLOAT")
+        buf.dimensions = w * h * 4
+        a = np.asarray(buf, dtype=np.float64).reshape(h, w, 4)
+        return core_streaks.energy(a)

@@ -1,0 +1,20 @@
+/* One pass of one light-streak ray (Kawase 2003): 4 bilinear samples along the ray,
+ *   out(x) = sum_s w_s in(x - s * step_px),   s = 0..3,
+ * step_px = 4^pass * direction (texels of the 1/4 level); w_s = a^(4^pass s) normalised per
+ * channel, tinted in the last pass (w_r, w_g, w_b: the four weights of each channel).
+ * ACCUMULATE (the ray's last pass): out = acc + acc_scale * sum, acc_scale = 1 / rays, so the
+ * rays are averaged without a separate pass. Reference: core/streaks.py ray / streak_level. */
+void main()
+{
+  vec2 size = vec2(textureSize(src, 0));
+  vec2 p = gl_FragCoord.xy;
+  mat4x3 w = transpose(mat3x4(w_r, w_g, w_b)); /* column s = (r, g, b) weight of sample s */
+  vec3 sum = vec3(0.0);
+  for (int s = 0; s < 4; s++) {
+    sum += w[s] * texture(src, (p - float(s) * step_px) / size).rgb;
+  }
+#ifdef ACCUMULATE
+  sum = texelFetch(acc, ivec2(p), 0).rgb + acc_scale * sum;
+#endif
+  out_color = vec4(sum, 1.0);
+}

@@ -1,0 +1,119 @@
+"""Light streaks (Kawase 2003): the fp64 twin (core/streaks.py) against closed forms, and the
+GPU passes (gpu/post_streaks.py, in the post chain) against the twin."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hdribl_addon.core import streaks, tonemap
+from hdribl_addon.core.luminance import REC709
+from hdribl_addon.core.post_settings import PostSettings
+
+from test_hdr_gpu import _hard_frames, _post
+
+# MANUAL exposure 0, no curve, no bloom: the display image is hdr + streaks, exactly
+LINEAR = PostSettings(exposure_mode="MANUAL", tonemap="NONE", use_bloom=False)
+
+
+def _point_frame(h=96, w=128, y=48, x=64, value=50.0, base=0.01):
+    img = np.full((h, w, 3), base)
+    img[y:y + 4, x:x + 4] = value  # one texel of the 1/4 level at (y/4, x/4)
+    return img
+
+
+# --- the fp64 twin -------------------------------------------------------------------------------
+@pytest.mark.parametrize("passes", [1, 2, 3])
+def test_passes_compose_to_the_kernel_a_to_the_k(passes):
+    """A horizontal ray (integer offsets: no interpolation) of one texel is the closed form
+    a^k / sum_j a^j, k = 0..4^P - 1, towards +x: the base-4 digits of k are the passes' steps."""
+    a = 0.9
+    src = np.zeros((3, 300, 3))
+    src[1, 10] = 1.0
+    out = streaks.ray(src, 0.0, passes, a, 0.0)
+    n = 4 ** passes
+    k = np.arange(n)
+    ref = a ** k
+    # each pass is normalised on its own: the product of the pass sums, not the sum of a^k
+    ref = ref / np.prod([sum(a ** (4 ** p * s) for s in range(4)) for p in range(passes)])
+    np.testing.assert_allclose(out[1, 10:10 + n, 0], ref, rtol=1e-12)
+    assert np.abs(out[1, 10 + n:]).max() < 1e-15 and np.abs(out[1, :10]).max() < 1e-15
+    assert out[1, :, 0].sum() == pytest.approx(1.0, rel=1e-12)  # the energy is kept
+
+
+def test_presets_and_rotation():
+    s = PostSettings(streak_type="CROSS", streak_rotation=0.1)
+    assert [round(math.degrees(t - 0.1), 9) for t in streaks.rays(s)] == [45.0, 135.0, 225.0, 315.0]
+    assert len(streaks.rays(replace(s, streak_type="SNOW_CROSS"))) == 6
+    assert len(streaks.rays(replace(s, streak_type="STAR"))) == 8
+    assert [round(math.degrees(t), 9) for t in streaks.rays(PostSettings(streak_type="VERTICAL_SLITS"))] == [90.0, 270.0]
+    assert len(streaks.rays(PostSettings(streak_type="CUSTOM", streak_rays=5))) == 5
+
+
+def test_color_shift_keeps_each_channel_and_tints_the_tail():
+    w = streaks.pass_weights(2, 0.95, 1.0)
+    np.testing.assert_allclose(w.sum(axis=0), 1.0, rtol=1e-12)
+    assert w[3, 2] > w[3, 0]  # the last (farthest) sample is bluer than it is red
+    np.testing.assert_allclose(streaks.pass_weights(2, 0.95, 0.0)[:, 0], streaks.pass_weights(2, 0.95, 0.0)[:, 2])
+
+
+# --- the GPU chain against the twin ------------------------------------------------------------
+def test_streaks_off_is_the_identical_image(gpu_run):
+    img = _point_frame()
+    (a, sa), = gpu_run(_post, img, replace(LINEAR, use_streaks=False, streak_type="CROSS"))
+    (b, sb), = gpu_run(_post, img, LINEAR)
+    assert np.array_equal(a, b)  # bit for bit
+    assert not any(p.startswith("streak") for p in sa.passes) and sa.streak_energy is None
+
+
+@pytest.mark.parametrize("stype", ["STAR", "CROSS", "SNOW_CROSS", "VERTICAL_SLITS", "CUSTOM"])
+def test_streaks_on_match_fp64(gpu_run, stype):
+    """Every preset, rotated off the texel grid (bilinear samples), with a colour shift; CUSTOM
+    has 5 rays, which (unlike the symmetric presets) tells a ray from its opposite."""
+    img = _point_frame()
+    s = replace(LINEAR, use_streaks=True, streak_type=stype, streak_rays=5, streak_rotation=0.2, streak_threshold=2.0,
+                streak_intensity=2.0, streak_passes=3, streak_color_shift=0.8)
+    (disp, st), = gpu_run(_post, img, s)
+    lw_ref = s.key_base  # MANUAL, exposure 0 stops: Lw_ref = key_base / 1
+    add = streaks.streaks_reference(img, lw_ref, s)
+    ref = tonemap.combine(img, 1.0, s, None, add)
+    got = disp[..., :3].astype(np.float64)
+    assert np.abs(add).max() > 0.05  # the streaks are really there (measured peak 3.6)
+    # max error against the largest streak value (4.9): measured 4.1e-7 (STAR) to 5.7e-7 (CROSS),
+    # float32 sums of 3 chained bilinear passes; bound 5e-6 (9x)
+    err = np.abs(got - ref).max() / np.abs(add).max()
+    assert err < 5e-6, err
+    # the image changed where (and only where) the twin says it does
+    assert np.abs(got - img).max() > 0.05
+    # energy bookkeeping: reported = intensity x mean luminance of the streak level (fp64 twin)
+    _, level = streaks.streaks_reference(img, lw_ref, s, return_level=True)
+    # measured |rel| <= 2.1e-7 (CROSS); bound 2e-6
+    assert st.streak_energy == pytest.approx(s.streak_intensity * streaks.energy(level), rel=2e-6)
+
+
+def test_streak_energy_is_the_bright_pass_energy(gpu_run):
+    """Far from the edges no light leaves the frame: the streaks add exactly the bright-pass's
+    energy (x intensity), and the image's mean luminance grows by that much."""
+    img = _point_frame(h=512, w=512, y=256, x=256, value=400.0)
+    s = replace(LINEAR, use_streaks=True, streak_type="STAR", streak_threshold=2.0, streak_intensity=1.5,
+                streak_passes=3, streak_attenuation=0.9)
+    (disp, st), = gpu_run(_post, img, s)
+    bright = streaks.prefilter(img, s.streak_threshold * s.key_base)
+    expect = s.streak_intensity * streaks.energy(bright)
+    # measured 1.5e-7 relative (float32 sums); bound 2e-6
+    assert st.streak_energy == pytest.approx(expect, rel=2e-6)
+    added = (disp[..., :3].astype(np.float64) - img) @ np.asarray(REC709)
+    # measured 1.5e-7 relative: the bilinear upsample keeps the mean; bound 2e-6
+    assert added.mean() == pytest.approx(expect, rel=2e-6)
+
+
+@pytest.mark.parametrize("name", ["black", "single_1e6"])
+def test_hard_frames_stay_finite(gpu_run, name):
+    frames = _hard_frames()
+    img = frames[name]
+    s = PostSettings(use_streaks=True, streak_intensity=5.0, streak_passes=4)
+    (disp, st), = gpu_run(_post, img, s)
+    assert np.isfinite(disp).all() and np.isfinite(st.streak_energy)
+    assert (disp[..., :3] >= 0).all() and (disp[..., :3] <= 1).all()
