@@ -309,6 +309,7 @@ def eevee_baseline(ctx):
 # knobs (cube size, irradiance method, bloom taps/levels): importing them registers their cases
 import bench_probe  # noqa: E402, F401
 import bench_knobs  # noqa: E402, F401
+import bench_effects  # noqa: E402, F401  (light streaks, ... against the bloom chain)
 
 
 def main(argv=None) -> int:

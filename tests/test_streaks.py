@@ -117,3 +117,19 @@ def test_hard_frames_stay_finite(gpu_run, name):
     (disp, st), = gpu_run(_post, img, s)
     assert np.isfinite(disp).all() and np.isfinite(st.streak_energy)
     assert (disp[..., :3] >= 0).all() and (disp[..., :3] <= 1).all()
+
+
+def test_odd_sized_real_looking_frame_matches_fp64(gpu_run):
+    """75 x 97 (not a multiple of 4: the edge clamps of the 4x4 mean and of the rays), log-normal
+    radiance with many bright texels, the default STAR type."""
+    rng = np.random.default_rng(16)
+    img = np.exp(rng.normal(0.0, 2.0, (75, 97, 3))).astype(np.float32)  # what the GPU is given
+    s = replace(LINEAR, use_streaks=True, streak_threshold=4.0)
+    (disp, st), = gpu_run(_post, img, s)
+    add = streaks.streaks_reference(img, s.key_base, s)
+    ref = tonemap.combine(img, 1.0, s, None, add)
+    got = disp[..., :3].astype(np.float64)
+    # per pixel, against the value (float32 rounding of hdr + streaks) plus the largest streak
+    # value (the streak sums): measured max 1.7e-6, median 2.8e-8; bound 5e-6 (2.9x)
+    err = np.abs(got - ref) / (np.abs(ref) + np.abs(add).max())
+    assert np.abs(add).max() > 1.0 and err.max() < 5e-6, err.max()

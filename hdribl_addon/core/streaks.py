@@ -1,9 +1,10 @@
 """Light streaks / star glare (Kawase 2003, "Frame Buffer Postprocessing Effects in
 DOUBLE-S.T.E.A.L (Wreckless)", GDC): fp64 reference of gpu/post_streaks.py.
 
-* Source: the bright-pass of the frame (core/bloom.py bright_pass, threshold T = streak_threshold
-  * Lw, soft knee KNEE * T) averaged over 4x4 blocks: the streaks run at 1/4 resolution
-  (DOWNSCALE), as Kawase's did. Odd sizes clamp to the edge (ceil(n / 4) texels).
+* Source: the frame's 4x4 block means, then their bright-pass (core/bloom.py bright_pass,
+  threshold T = streak_threshold * Lw, soft knee KNEE * T): the streaks run at 1/4 resolution
+  (DOWNSCALE), as Kawase's did, and in his order (downscale, then bright-pass). Sizes that are
+  not a multiple of 4 clamp to the edge (ceil(n / 4) texels).
 * One ray in direction d (unit vector at angle theta, in texels of the 1/4 level, y up):
   P passes, pass p = 0..P-1 with step b^p (b = SAMPLES = 4 samples per pass):
       out_p(x) = sum_{s=0}^{b-1} w_{p,s} in_p(x - s b^p d),   w_{p,s} ~ a^(b^p s)
@@ -72,17 +73,21 @@ def level_size(width: int, height: int) -> tuple[int, int]:
 
 
 def prefilter(hdr, threshold: float) -> np.ndarray:
-    """Bright-pass (soft knee KNEE * threshold) averaged over edge-clamped 4x4 blocks."""
-    bright = core_bloom.bright_pass(hdr, threshold, KNEE)
-    h, w = bright.shape[:2]
+    """The 4x4 block mean (edge-clamped) of the frame, then the bright-pass (soft knee
+    KNEE * threshold) of that mean: rthdribl's order (downscale 4x4, then bright-pass), one
+    bright-pass per texel of the 1/4 level. Non-finite texels make their block's mean NaN or
+    +-Inf, which the bright-pass's sanitize turns into 0 or 1e30 (as on the GPU)."""
+    img = np.asarray(hdr, np.float64)[..., :3]
+    h, w = img.shape[:2]
     lw, lh = level_size(w, h)
     out = np.zeros((lh, lw, 3))
-    for dy in range(DOWNSCALE):
-        yi = np.minimum(np.arange(lh) * DOWNSCALE + dy, h - 1)
-        for dx in range(DOWNSCALE):
-            xi = np.minimum(np.arange(lw) * DOWNSCALE + dx, w - 1)
-            out += bright[yi][:, xi]
-    return out / DOWNSCALE ** 2
+    with np.errstate(invalid="ignore", over="ignore"):
+        for dy in range(DOWNSCALE):
+            yi = np.minimum(np.arange(lh) * DOWNSCALE + dy, h - 1)
+            for dx in range(DOWNSCALE):
+                xi = np.minimum(np.arange(lw) * DOWNSCALE + dx, w - 1)
+                out += img[yi][:, xi]
+    return core_bloom.bright_pass(out / DOWNSCALE ** 2, threshold, KNEE)
 
 
 def sample_bilinear(img, dx: float, dy: float) -> np.ndarray:

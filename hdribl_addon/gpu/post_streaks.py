@@ -24,19 +24,24 @@ PREFILTER = sl.ShaderSpec(
     push=(("FLOAT", "threshold"), ("FLOAT", "knee")),
 )
 _PASS_PUSH = (("VEC2", "step_px"), ("VEC4", "w_r"), ("VEC4", "w_g"), ("VEC4", "w_b"))
-PASS = sl.ShaderSpec(
-    name="hdribl_streak_pass",
-    sources=("post_streak_frag.glsl",),
-    samplers=((0, "FLOAT_2D", "src"),),
-    push=_PASS_PUSH,
-)
-PASS_ACCUMULATE = sl.ShaderSpec(
-    name="hdribl_streak_pass_acc",
-    sources=("post_streak_frag.glsl",),
-    samplers=((0, "FLOAT_2D", "src"), (1, "FLOAT_2D", "acc")),
-    push=_PASS_PUSH + (("FLOAT", "acc_scale"),),
-    defines=(("ACCUMULATE", 1),),
-)
+
+
+def pass_spec(accumulate: bool, texel_step: bool) -> sl.ShaderSpec:
+    """A ray pass; ``accumulate``: the ray's last pass (adds it to the accumulation);
+    ``texel_step``: the step is whole texels (plain fetches, post_streak_frag.glsl)."""
+    samplers = ((0, "FLOAT_2D", "src"),) + (((1, "FLOAT_2D", "acc"),) if accumulate else ())
+    return sl.ShaderSpec(
+        name="hdribl_streak_pass",
+        sources=("post_streak_frag.glsl",),
+        samplers=samplers,
+        push=_PASS_PUSH + ((("FLOAT", "acc_scale"),) if accumulate else ()),
+        defines=((("ACCUMULATE", 1),) if accumulate else ()) + ((("TEXEL_STEP", 1),) if texel_step else ()),
+    )
+
+
+def whole_texels(step) -> bool:
+    """True when both components of ``step`` are integers to 1e-6 texels (a ray along x or y)."""
+    return all(abs(c - round(c)) < 1e-6 for c in step)
 
 
 class Streaks:
@@ -79,7 +84,8 @@ class Streaks:
         w = core_streaks.pass_weights(p, attenuation, color_shift if last else 0.0)
         step = float(core_streaks.SAMPLES ** p)
         src = "src" if p == 0 else ("a" if p % 2 == 1 else "b")
-        floats = {"step_px": (step * math.cos(theta), step * math.sin(theta)),
+        step_px = (step * math.cos(theta), step * math.sin(theta))
+        floats = {"step_px": step_px,
                   "w_r": [float(x) for x in w[:, 0]], "w_g": [float(x) for x in w[:, 1]],
                   "w_b": [float(x) for x in w[:, 2]]}
         samplers = {"src": self.t[src][0]}
@@ -87,10 +93,9 @@ class Streaks:
             dst = "acc1" if self.acc == "acc0" else "acc0"
             samplers["acc"] = self.t[self.acc][0]
             floats["acc_scale"] = 1.0 / rays
-            spec = PASS_ACCUMULATE
         else:
             dst = "a" if p % 2 == 0 else "b"
-            spec = PASS
+        spec = pass_spec(last, whole_texels(step_px))
         sl.draw_fullscreen(sl.shader(spec), self.fb(dst), *self.size,
                            lambda s: sl.bind_inputs(s, samplers, floats))
         if last:

@@ -1,16 +1,18 @@
-/* Light streaks, source level (1/4 resolution): the bright-pass against T = threshold * Lw
- * averaged over a 4x4 block, edge-clamped. A plain mean (no Karis weights): a single bright
- * pixel is exactly what should streak, and the mean keeps the energy the streaks report.
- * Reference: core/streaks.py prefilter. */
+/* Light streaks, source level (1/4 resolution), as Kawase's rthdribl builds it: the 4x4 block
+ * mean of the frame, then the bright-pass against T = threshold * Lw on that mean. The mean is
+ * 4 bilinear fetches at the centres of the block's 2x2 quads (weights 1/2, exact in the filter
+ * unit's 8-bit weights; clamp-to-edge repeats the last texel as an index clamp does). A plain
+ * mean (no Karis weights): a single bright pixel is exactly what should streak, and the mean
+ * keeps the energy the streaks report. Reference: core/streaks.py prefilter. */
 void main()
 {
-  ivec2 size = textureSize(hdr, 0);
-  ivec2 o = ivec2(gl_FragCoord.xy) * 4;
+  vec2 texel = 1.0 / vec2(textureSize(hdr, 0));
+  vec2 o = floor(gl_FragCoord.xy) * 4.0;
   vec3 sum = vec3(0.0);
-  for (int j = 0; j < 4; j++) {
-    for (int i = 0; i < 4; i++) {
-      sum += bright_pass(texelFetch(hdr, min(o + ivec2(i, j), size - 1), 0).rgb, threshold, knee);
+  for (int j = 0; j < 2; j++) {
+    for (int i = 0; i < 2; i++) {
+      sum += texture(hdr, (o + vec2(2 * i + 1, 2 * j + 1)) * texel).rgb;
     }
   }
-  out_color = vec4(sum * (1.0 / 16.0), 1.0);
+  out_color = vec4(bright_pass(sum * 0.25, threshold, knee), 1.0);
 }
