@@ -170,6 +170,18 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         default=False,
         update=_tag_redraw,
     )
+    use_white_balance: BoolProperty(
+        name="White Balance",
+        description="Neutralise the colour of the light: a von Kries adaptation in Bradford's cone space from the white of the temperature and tint below to D65",
+        default=False,
+        update=_tag_redraw,
+    )
+    use_blue_shift: BoolProperty(
+        name="Night Blue Shift",
+        description="Shift colours towards blue as the eye adapts to darkness and rods take over (Krawczyk et al. 2005), driven by the adapted luminance",
+        default=False,
+        update=_tag_redraw,
+    )
     # --- post (HDR pipeline) settings are added below this line ------------------------------
     key_base: FloatProperty(
         name="Key Base",
@@ -366,6 +378,34 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         min=0.0,
         max=1.0,
         subtype="FACTOR",
+        update=_tag_redraw,
+    )
+    white_balance_temperature: FloatProperty(
+        name="Temperature",
+        description="Colour temperature of the light in kelvin (CIE daylight locus; Planckian below 4000 K): a white lit by it renders white. 6504 K (D65) changes nothing",
+        default=6504.0,
+        min=1667.0,
+        max=25000.0,
+        soft_min=2000.0,
+        soft_max=12000.0,
+        step=1000,
+        update=_tag_redraw,
+    )
+    white_balance_tint: FloatProperty(
+        name="Tint",
+        description="Offset of the light's colour from the temperature's white, in 1/10000 of CIE 1960 uv; positive is a greener light (corrected towards magenta)",
+        default=0.0,
+        min=-100.0,
+        max=100.0,
+        update=_tag_redraw,
+    )
+    blue_shift_nits: FloatProperty(
+        name="Luminance Scale",
+        description="Luminance in cd/m2 of a scene-linear value of 1: rods take over below about 0.04 cd/m2 of adapted luminance",
+        default=100.0,
+        min=1e-6,
+        soft_min=0.01,
+        soft_max=10000.0,
         update=_tag_redraw,
     )
     vignette_strength: FloatProperty(

@@ -58,6 +58,12 @@ class PostSettings:
     streak_attenuation: float = 0.95  # a of Kawase's weights a^(b^pass s)
     streak_passes: int = 3  # passes per ray: the streak is 4^passes texels of the 1/4 level long
     streak_color_shift: float = 0.5  # tint of the streak's far segments (0 = white)
+    # --- chromatic adaptation (core/chromatic.py) --------------------------------------------
+    use_white_balance: bool = False
+    white_balance_temperature: float = 6504.0  # K of the light to neutralise (6504 = D65: none)
+    white_balance_tint: float = 0.0  # the light's offset from the locus, 1e-4 Delta-uv; + = green
+    use_blue_shift: bool = False  # scotopic blue shift (Krawczyk et al. 2005)
+    blue_shift_nits: float = 100.0  # cd/m^2 of a scene-linear luminance of 1
 
 
 # Hard ranges of the numeric settings, applied in the maths (PostChain.run) whatever set them
@@ -93,6 +99,9 @@ RANGES = {
     "streak_attenuation": (0.0, 1.0),
     "streak_passes": (1, 4),
     "streak_color_shift": (0.0, 1.0),
+    "white_balance_temperature": (1667.0, 25000.0),
+    "white_balance_tint": (-100.0, 100.0),
+    "blue_shift_nits": (1e-6, 1e9),
 }
 
 

@@ -1,7 +1,8 @@
 """Tone curves, vignette and the final combine of the post chain (fp64 reference of
 shaders/post_tonemap_frag.glsl).
 
-Order of the final pass: sanitize -> (+ bloom) (+ streaks) -> x exposure, sanitize -> x vignette -> curve.
+Order of the final pass: sanitize -> (+ bloom) (+ streaks) -> (white balance) -> x exposure,
+sanitize -> (blue shift) -> x vignette -> curve.
 * eq. (2) of Jorge & Frishert 2007, per channel: c / (c + 1) (the seed's choice: more saturated);
 * eq. (1), on luminance with the colour ratios kept: c * Ld / L, Ld = L / (L + 1)
   (Reinhard et al. 2002, eq. 3 without the white point);
@@ -58,14 +59,24 @@ def apply_curve(c, tonemap: str) -> np.ndarray:
     return c
 
 
-def combine(hdr, exposure: float, settings, bloom=None, streaks=None) -> np.ndarray:
-    """fp64 reference of the final pass on an (h, w, 3|4) frame -> (h, w, 3)."""
+def combine(hdr, exposure: float, settings, bloom=None, streaks=None, blue_sigma: float = 0.0) -> np.ndarray:
+    """fp64 reference of the final pass on an (h, w, 3|4) frame -> (h, w, 3).
+    ``blue_sigma``: the rods' share sigma of the blue shift (core/chromatic.py rod_share),
+    used when settings.use_blue_shift."""
+    from . import chromatic
+
     c = sanitize(np.asarray(hdr)[..., :3], clamp_negative=settings.tonemap != "NONE")
     if bloom is not None:
         c = c + np.asarray(bloom, np.float64)[..., :3]
     if streaks is not None:  # core/streaks.py streaks_reference (already times intensity)
         c = c + np.asarray(streaks, np.float64)[..., :3]
+    if settings.use_white_balance:  # scene-linear, before the exposure
+        c = chromatic.white_balance(c, settings.white_balance_temperature, settings.white_balance_tint)
+        if settings.tonemap != "NONE":  # saturated colours can leave the gamut: no negative light
+            c = np.maximum(c, 0.0)
     c = sanitize(c * float(exposure))  # a huge radiance x a large exposure stays finite
+    if settings.use_blue_shift:
+        c = chromatic.blue_shift(c, blue_sigma)
     if settings.use_vignette:
         h, w = c.shape[:2]
         c = c * vignette(w, h, settings.vignette_strength, settings.vignette_radius,

@@ -13,7 +13,8 @@
     streak{r}.{p}   ray r, pass p: 4 samples at step 4^p along the ray; the last
                     pass adds the ray / rays to the accumulation (Kawase 2003)  [use_streaks]
     streak_energy   reads the accumulation (1/16 of the frame's texels)      [use_streaks]
-    final           sanitize + bloom U_1 + streaks + exposure + vignette + tone curve  [always]
+    final           sanitize + bloom U_1 + streaks, white balance, x exposure, blue shift,
+                    vignette, tone curve                                     [always]
 MANUAL mode runs no reduction: the bloom threshold then uses the Lw that AUTO would map to
 the same exposure with alpha = key_base (Lw_ref = key_base / exposure).
 
@@ -25,7 +26,10 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 from ..core import bloom as core_bloom
+from ..core import chromatic as core_chromatic
 from ..core import streaks as core_streaks
 from ..core import exposure as core_exposure
 from ..core.luminance import LumStats
@@ -41,7 +45,8 @@ from .post_streaks import Streaks
 MAX_BLOOM_LEVELS = 6
 
 
-def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: bool = False) -> sl.ShaderSpec:
+def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: bool = False,
+               white_balance: bool = False, blue_shift: bool = False) -> sl.ShaderSpec:
     samplers = [(0, "FLOAT_2D", "hdr")]
     defines = [(f"TONEMAP_{tonemap}", 1)]
     push = [("FLOAT", "exposure")]
@@ -56,6 +61,12 @@ def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: bool = 
     if vignette:
         defines.append(("USE_VIGNETTE", 1))
         push.append(("VEC4", "vignette"))
+    if white_balance:
+        defines.append(("USE_WHITE_BALANCE", 1))
+        push.append(("MAT4", "wb_matrix"))
+    if blue_shift:
+        defines.append(("USE_BLUE_SHIFT", 1))
+        push.append(("FLOAT", "blue_sigma"))
     return sl.ShaderSpec(
         name="hdribl_tonemap",
         sources=("post_common.glsl", "post_tonemap_frag.glsl"),
@@ -80,6 +91,10 @@ class PostStats:
     valid_fraction: float | None = None  # pixels with finite luminance
     bloom_energy: float | None = None  # mean scene-linear luminance added by the bloom
     streak_energy: float | None = None  # mean scene-linear luminance added by the streaks
+    # scene luminance the adapted exposure maps to the key (alpha / e_adapted; MANUAL:
+    # key_base / exposure): the adapted luminance of eq. 5-6 that drives the blue shift
+    adapted_luminance: float | None = None
+    blue_shift: float | None = None  # sigma, the rods' share (Krawczyk et al. 2005)
     adapting: bool = False  # exposure still moving (viewport: keep redrawing)
     passes: list = field(default_factory=list)  # passes that ran, in order
     notes: list = field(default_factory=list)  # settings that were NaN and replaced (clamped())
@@ -150,8 +165,10 @@ class PostChain:
             streaks = self._streaks(clock, hdr_tex, s, lw_ref, stats)
         w, h = hdr_tex.width, hdr_tex.height
         out, fb = self._targets(w, h)
+        if s.use_blue_shift:  # Krawczyk et al. 2005: sigma at the adapted luminance in cd/m^2
+            stats.blue_shift = core_chromatic.rod_share(float(s.blue_shift_nits) * stats.adapted_luminance)
         with clock("final", lambda: fb):
-            self._final(hdr_tex, s, exposure, bloom, streaks, fb, w, h)
+            self._final(hdr_tex, s, exposure, bloom, streaks, stats.blue_shift, fb, w, h)
         stats.passes = list(clock.ms)
         stats.pass_ms = clock.ms
         return out, stats
@@ -166,6 +183,7 @@ class PostChain:
             self.adaptation = core_exposure.Adaptation()
             stats.exposure_stops = _clamp_stops(float(s.exposure))
             stats.exposure = 2.0 ** stats.exposure_stops
+            stats.adapted_luminance = s.key_base / stats.exposure
             return stats.exposure, s.key_base / stats.exposure
         stats.frame_lmin, stats.frame_lmax = lum.lmin, lum.lmax
         st = lum if hist is None else core_luminance.robust_stats(lum, hist, s.percentile_low, s.percentile_high)
@@ -178,6 +196,7 @@ class PostChain:
         stats.exposure_stops = _clamp_stops(stops + float(s.exposure))
         stats.exposure = 2.0 ** stats.exposure_stops
         stats.alpha, stats.target_stops = alpha, target
+        stats.adapted_luminance = alpha / 2.0 ** _clamp_stops(stops)  # Lw once adapted
         stats.lmin, stats.lmax, stats.lw = st.lmin, st.lmax, st.log_avg
         stats.valid_fraction = st.valid / max(st.valid + st.invalid, 1)
         return stats.exposure, st.log_avg
@@ -221,9 +240,10 @@ class PostChain:
             stats.streak_energy = st.energy() * float(s.streak_intensity)
         return st.result()
 
-    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, streaks, fb, w: int, h: int) -> None:
+    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, streaks, blue_sigma, fb, w: int,
+               h: int) -> None:
         sh = sl.shader(final_spec(s.tonemap, 0 if bloom is None else len(self.bloom.levels), bool(s.use_vignette),
-                                  streaks is not None))
+                                  streaks is not None, bool(s.use_white_balance), bool(s.use_blue_shift)))
         samplers = {"hdr": hdr_tex}
         floats = {"exposure": float(exposure)}
         if bloom is not None:
@@ -235,5 +255,11 @@ class PostChain:
         if s.use_vignette:
             floats["vignette"] = [float(s.vignette_strength), float(s.vignette_radius),
                                   float(s.vignette_softness), w / h]
+        if s.use_white_balance:
+            m = np.eye(4)
+            m[:3, :3] = core_chromatic.white_balance_matrix(s.white_balance_temperature, s.white_balance_tint)
+            floats["wb_matrix"] = m
+        if s.use_blue_shift:
+            floats["blue_sigma"] = float(blue_sigma)
         # samplers first, then the push constants (shader_lib._check_bindable, Blender 5.1+)
         sl.draw_fullscreen(sh, fb, w, h, lambda sh: sl.bind_inputs(sh, samplers, floats))

@@ -17,9 +17,21 @@ void main()
   /* the light-streak accumulation (1/4 resolution, post_streak_frag.glsl), bilinear here */
   c += streak_scale * texture(streaks, gl_FragCoord.xy / (4.0 * vec2(textureSize(streaks, 0)))).rgb;
 #endif
+#ifdef USE_WHITE_BALANCE
+  /* von Kries in Bradford's LMS, as one linear-RGB matrix (core/chromatic.py) */
+  c = (wb_matrix * vec4(c, 0.0)).xyz;
+#  if !defined(TONEMAP_NONE)
+  c = max(c, vec3(0.0));
+#  endif
+#endif
   /* sanitize again: radiance up to float32's 3.4e38 (or a half-float bloom level that
    * overflowed) times a large exposure is Inf, and Inf / (Inf + 1) would be NaN */
   c = sanitize(c * exposure);
+#ifdef USE_BLUE_SHIFT
+  /* scotopic blue shift (Krawczyk et al. 2005): blue_sigma = the rods' share at the adapted
+   * luminance; BLUE = (1.05, 0.97, 1.27) */
+  c = mix(c, luminance(c) * vec3(1.05, 0.97, 1.27), blue_sigma);
+#endif
 #ifdef USE_VIGNETTE
   /* vignette = (strength, radius, softness, aspect); r = 1 at a corner */
   vec2 size = vec2(textureSize(hdr, 0));

@@ -172,6 +172,27 @@ class RENDER_PT_hdribl_streaks(_EffectPanel, bpy.types.Panel):
                               icon="INFO")
 
 
+class RENDER_PT_hdribl_white_balance(_EffectPanel, bpy.types.Panel):
+    bl_label = "White Balance"
+    toggle = "use_white_balance"
+    fields = ("white_balance_temperature", "white_balance_tint")
+
+
+class RENDER_PT_hdribl_blue_shift(_EffectPanel, bpy.types.Panel):
+    bl_label = "Night Blue Shift"
+    toggle = "use_blue_shift"
+    fields = ("blue_shift_nits",)
+
+    def draw(self, context):
+        s = context.scene.hdribl
+        _draw_effect(self.layout, s, self.toggle, self.fields)
+        last = _last_frame(context.scene)
+        if last is not None and last.stats["post"]["blue_shift"] is not None:
+            post = last.stats["post"]
+            self.layout.label(text=f"Last frame: adapted {post['adapted_luminance'] * s.blue_shift_nits:.3g} cd/m2, "
+                              f"rods {post['blue_shift']:.0%}", icon="INFO")
+
+
 class RENDER_PT_hdribl_vignette(_EffectPanel, bpy.types.Panel):
     bl_label = "Vignette"
     toggle = "use_vignette"
@@ -210,7 +231,7 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
 
 
 classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_streaks,
-           RENDER_PT_hdribl_vignette,
+           RENDER_PT_hdribl_white_balance, RENDER_PT_hdribl_blue_shift, RENDER_PT_hdribl_vignette,
            RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
 
 
