@@ -71,6 +71,11 @@ STREAK_TYPES = (
     ("VERTICAL_SLITS", "Vertical Slits", "Two vertical rays, as through a vertical slit aperture"),
     ("CUSTOM", "Custom", "The number of rays set below"),
 )
+STREAK_RESOLUTIONS = (
+    ("AUTO", "Automatic", "A quarter of the frame for up to 4 rays, an eighth for more, so the streaks cost less than the bloom"),
+    ("QUARTER", "1/4", "A quarter of the frame's resolution (Kawase's): thinner streaks, cost grows with the rays"),
+    ("EIGHTH", "1/8", "An eighth of the frame's resolution: a quarter of the cost, streaks twice as wide and long"),
+)
 BRDFS = (
     ("MIRROR", "Mirror", "Perfect mirror: the probe seen in the reflection direction, tinted by the colour"),
     ("GLASS", "Glass", "Refraction and reflection mixed by Fresnel's term"),
@@ -406,6 +411,13 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         min=1e-6,
         soft_min=0.01,
         soft_max=10000.0,
+        update=_tag_redraw,
+    )
+    streak_resolution: EnumProperty(
+        name="Resolution",
+        description="Resolution the streaks are computed at",
+        items=STREAK_RESOLUTIONS,
+        default="AUTO",
         update=_tag_redraw,
     )
     vignette_strength: FloatProperty(

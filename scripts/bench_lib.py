@@ -127,7 +127,7 @@ def reference(ctx, s, st):
     lw_ref = lum.log_avg if lum else s.key_base / st.exposure
     b = bloom.bloom_reference(img, lw_ref, st.exposure, s) if s.use_bloom else None
     k = streaks.streaks_reference(img, lw_ref, s) if s.use_streaks else None
-    return tonemap.combine(img, st.exposure, s, b, k)
+    return tonemap.combine(img, st.exposure, s, b, k, st.blue_shift or 0.0)
 
 
 def errors(disp, ref):

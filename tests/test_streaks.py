@@ -52,6 +52,13 @@ def test_presets_and_rotation():
     assert len(streaks.rays(PostSettings(streak_type="CUSTOM", streak_rays=5))) == 5
 
 
+def test_auto_resolution_follows_the_rays():
+    assert [streaks.downscale(PostSettings(streak_type=t)) for t in ("CROSS", "VERTICAL_SLITS", "SNOW_CROSS", "STAR")] \
+        == [4, 4, 8, 8]
+    assert streaks.downscale(PostSettings(streak_type="STAR", streak_resolution="QUARTER")) == 4
+    assert streaks.downscale(PostSettings(streak_type="CROSS", streak_resolution="EIGHTH")) == 8
+
+
 def test_color_shift_keeps_each_channel_and_tints_the_tail():
     w = streaks.pass_weights(2, 0.95, 1.0)
     np.testing.assert_allclose(w.sum(axis=0), 1.0, rtol=1e-12)
@@ -68,28 +75,32 @@ def test_streaks_off_is_the_identical_image(gpu_run):
     assert not any(p.startswith("streak") for p in sa.passes) and sa.streak_energy is None
 
 
-@pytest.mark.parametrize("stype", ["STAR", "CROSS", "SNOW_CROSS", "VERTICAL_SLITS", "CUSTOM"])
-def test_streaks_on_match_fp64(gpu_run, stype):
+@pytest.mark.parametrize("stype, res", [("STAR", "AUTO"), ("CROSS", "AUTO"), ("SNOW_CROSS", "AUTO"),
+                                        ("VERTICAL_SLITS", "AUTO"), ("CUSTOM", "AUTO"), ("STAR", "QUARTER"),
+                                        ("CROSS", "EIGHTH")])
+def test_streaks_on_match_fp64(gpu_run, stype, res):
     """Every preset, rotated off the texel grid (bilinear samples), with a colour shift; CUSTOM
-    has 5 rays, which (unlike the symmetric presets) tells a ray from its opposite."""
+    has 5 rays, which (unlike the symmetric presets) tells a ray from its opposite. AUTO is
+    1/4 for CROSS and the slits, 1/8 for the others."""
     img = _point_frame()
     s = replace(LINEAR, use_streaks=True, streak_type=stype, streak_rays=5, streak_rotation=0.2, streak_threshold=2.0,
-                streak_intensity=2.0, streak_passes=3, streak_color_shift=0.8)
+                streak_intensity=2.0, streak_passes=3, streak_color_shift=0.8, streak_resolution=res)
     (disp, st), = gpu_run(_post, img, s)
     lw_ref = s.key_base  # MANUAL, exposure 0 stops: Lw_ref = key_base / 1
     add = streaks.streaks_reference(img, lw_ref, s)
     ref = tonemap.combine(img, 1.0, s, None, add)
     got = disp[..., :3].astype(np.float64)
     assert np.abs(add).max() > 0.05  # the streaks are really there (measured peak 3.6)
-    # max error against the largest streak value (4.9): measured 4.1e-7 (STAR) to 5.7e-7 (CROSS),
-    # float32 sums of 3 chained bilinear passes; bound 5e-6 (9x)
+    # max error against the largest streak value (4.9 at 1/4, 1.2 at 1/8): measured 4.2e-7 to
+    # 6.3e-7 at 1/4, 1.8e-6 to 1.9e-6 at 1/8 (float32 sums of 3 chained bilinear passes); bound
+    # 5e-6 (2.6x)
     err = np.abs(got - ref).max() / np.abs(add).max()
     assert err < 5e-6, err
     # the image changed where (and only where) the twin says it does
     assert np.abs(got - img).max() > 0.05
     # energy bookkeeping: reported = intensity x mean luminance of the streak level (fp64 twin)
     _, level = streaks.streaks_reference(img, lw_ref, s, return_level=True)
-    # measured |rel| <= 2.1e-7 (CROSS); bound 2e-6
+    # measured |rel| <= 2.9e-7 (CUSTOM); bound 2e-6
     assert st.streak_energy == pytest.approx(s.streak_intensity * streaks.energy(level), rel=2e-6)
 
 
@@ -97,15 +108,16 @@ def test_streak_energy_is_the_bright_pass_energy(gpu_run):
     """Far from the edges no light leaves the frame: the streaks add exactly the bright-pass's
     energy (x intensity), and the image's mean luminance grows by that much."""
     img = _point_frame(h=512, w=512, y=256, x=256, value=400.0)
+    # STAR: 1/8 (AUTO), a 64 x 64 level; 2 passes = 16 texels long: the rays stay inside
     s = replace(LINEAR, use_streaks=True, streak_type="STAR", streak_threshold=2.0, streak_intensity=1.5,
-                streak_passes=3, streak_attenuation=0.9)
+                streak_passes=2, streak_attenuation=0.9)
     (disp, st), = gpu_run(_post, img, s)
-    bright = streaks.prefilter(img, s.streak_threshold * s.key_base)
+    bright = streaks.prefilter(img, s.streak_threshold * s.key_base, streaks.downscale(s))
     expect = s.streak_intensity * streaks.energy(bright)
-    # measured 1.5e-7 relative (float32 sums); bound 2e-6
+    # measured 1.0e-8 relative (float32 sums; 1.5e-7 at 1/4); bound 2e-6
     assert st.streak_energy == pytest.approx(expect, rel=2e-6)
     added = (disp[..., :3].astype(np.float64) - img) @ np.asarray(REC709)
-    # measured 1.5e-7 relative: the bilinear upsample keeps the mean; bound 2e-6
+    # measured 7.6e-9 relative: the bilinear upsample keeps the mean; bound 2e-6
     assert added.mean() == pytest.approx(expect, rel=2e-6)
 
 

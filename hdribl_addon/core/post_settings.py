@@ -58,6 +58,7 @@ class PostSettings:
     streak_attenuation: float = 0.95  # a of Kawase's weights a^(b^pass s)
     streak_passes: int = 3  # passes per ray: the streak is 4^passes texels of the 1/4 level long
     streak_color_shift: float = 0.5  # tint of the streak's far segments (0 = white)
+    streak_resolution: str = "AUTO"  # AUTO (1/4 up to 4 rays, else 1/8) | QUARTER | EIGHTH
     # --- chromatic adaptation (core/chromatic.py) --------------------------------------------
     use_white_balance: bool = False
     white_balance_temperature: float = 6504.0  # K of the light to neutralise (6504 = D65: none)

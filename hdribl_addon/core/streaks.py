@@ -2,17 +2,19 @@
 DOUBLE-S.T.E.A.L (Wreckless)", GDC): fp64 reference of gpu/post_streaks.py.
 
 * Source: the frame's 4x4 block means, then their bright-pass (core/bloom.py bright_pass,
-  threshold T = streak_threshold * Lw, soft knee KNEE * T): the streaks run at 1/4 resolution
-  (DOWNSCALE), as Kawase's did, and in his order (downscale, then bright-pass). Sizes that are
-  not a multiple of 4 clamp to the edge (ceil(n / 4) texels).
-* One ray in direction d (unit vector at angle theta, in texels of the 1/4 level, y up):
+  threshold T = streak_threshold * Lw, soft knee KNEE * T): the streaks run at 1/4 resolution,
+  as Kawase's did, and in his order (downscale, then bright-pass); 1/8 for more than 4 rays
+  with streak_resolution AUTO (DOWNSCALES: the cost budget). Sizes that are not a multiple of
+  the reduction clamp to the edge (ceil(n / ds) texels).
+* One ray in direction d (unit vector at angle theta, in texels of the level, y up):
   P passes, pass p = 0..P-1 with step b^p (b = SAMPLES = 4 samples per pass):
       out_p(x) = sum_{s=0}^{b-1} w_{p,s} in_p(x - s b^p d),   w_{p,s} ~ a^(b^p s)
   (Kawase's weights a^(b^pass * s), a = streak_attenuation), sampled bilinearly with
   clamp-to-edge. Because the offsets s b^p of the P passes are the base-b digits of
   k = 0..b^P - 1, the P passes together are exactly the 1-D kernel a^k, k = 0..b^P - 1 along
   the ray (tests/test_streaks.py checks this against the closed form): a streak b^P texels
-  long (64 at P = 3 = 256 full-resolution pixels) that decays exponentially from the source.
+  long (64 at P = 3: 256 full-resolution pixels at 1/4, 512 at 1/8) that decays
+  exponentially from the source.
   The light spreads *towards* +d: the ray points away from the highlight at angle theta.
 * Each pass's weights are normalised to sum 1, so a ray keeps the energy of its source (up to
   what leaves the frame); the streak image is the mean of the rays, so it carries the source's
@@ -24,7 +26,7 @@ DOUBLE-S.T.E.A.L (Wreckless)", GDC): fp64 reference of gpu/post_streaks.py.
 * Presets (streak_type) after Kawase's glare types: rays and base angle (degrees); the user's
   streak_rotation is added. CUSTOM uses streak_rays.
 * The final pass adds intensity * bilinear(streaks) at each full-resolution pixel centre
-  (core/bloom.py upsample_bilinear with k = 2).
+  (core/bloom.py upsample_bilinear with k = log2(ds)).
 """
 from __future__ import annotations
 
@@ -36,7 +38,11 @@ from . import bloom as core_bloom
 from .luminance import REC709
 
 SAMPLES = 4  # b: samples per pass (Kawase: 4); the step of pass p is b^p texels
-DOWNSCALE = 4  # the streak level is 1/4 of the frame (core_bloom.upsample_bilinear k = 2)
+# the streak level is 1/downscale of the frame: 4 (Kawase's) or 8. streak_resolution AUTO takes
+# 1/4 for up to 4 rays and 1/8 for more, so every type costs less than the bloom chain on
+# llvmpipe (bench.py effects_vs_bloom: STAR at 1/4 measured 1.4-1.5x the bloom)
+DOWNSCALES = {"QUARTER": 4, "EIGHTH": 8}
+AUTO_MAX_QUARTER_RAYS = 4
 KNEE = 0.5  # soft knee half-width as a fraction of the threshold (as the bloom's default)
 # per-sample tints of the last pass (the far segments of the streak), at colour shift 1
 TINTS = ((1.0, 1.0, 1.0), (1.0, 0.6, 0.35), (0.7, 0.4, 1.0), (0.35, 0.6, 1.0))
@@ -68,26 +74,33 @@ def pass_weights(p: int, attenuation: float, color_shift: float = 0.0) -> np.nda
     return w / w.sum(axis=0, keepdims=True)
 
 
-def level_size(width: int, height: int) -> tuple[int, int]:
-    return -(-int(width) // DOWNSCALE), -(-int(height) // DOWNSCALE)
+def downscale(settings) -> int:
+    """4 or 8: the streak level's reduction (streak_resolution; AUTO by the number of rays)."""
+    if settings.streak_resolution in DOWNSCALES:
+        return DOWNSCALES[settings.streak_resolution]
+    return 4 if len(rays(settings)) <= AUTO_MAX_QUARTER_RAYS else 8
 
 
-def prefilter(hdr, threshold: float) -> np.ndarray:
-    """The 4x4 block mean (edge-clamped) of the frame, then the bright-pass (soft knee
+def level_size(width: int, height: int, ds: int = 4) -> tuple[int, int]:
+    return -(-int(width) // ds), -(-int(height) // ds)
+
+
+def prefilter(hdr, threshold: float, ds: int = 4) -> np.ndarray:
+    """The ds x ds block mean (edge-clamped) of the frame, then the bright-pass (soft knee
     KNEE * threshold) of that mean: rthdribl's order (downscale 4x4, then bright-pass), one
     bright-pass per texel of the 1/4 level. Non-finite texels make their block's mean NaN or
     +-Inf, which the bright-pass's sanitize turns into 0 or 1e30 (as on the GPU)."""
     img = np.asarray(hdr, np.float64)[..., :3]
     h, w = img.shape[:2]
-    lw, lh = level_size(w, h)
+    lw, lh = level_size(w, h, ds)
     out = np.zeros((lh, lw, 3))
     with np.errstate(invalid="ignore", over="ignore"):
-        for dy in range(DOWNSCALE):
-            yi = np.minimum(np.arange(lh) * DOWNSCALE + dy, h - 1)
-            for dx in range(DOWNSCALE):
-                xi = np.minimum(np.arange(lw) * DOWNSCALE + dx, w - 1)
+        for dy in range(ds):
+            yi = np.minimum(np.arange(lh) * ds + dy, h - 1)
+            for dx in range(ds):
+                xi = np.minimum(np.arange(lw) * ds + dx, w - 1)
                 out += img[yi][:, xi]
-    return core_bloom.bright_pass(out / DOWNSCALE ** 2, threshold, KNEE)
+    return core_bloom.bright_pass(out / ds ** 2, threshold, KNEE)
 
 
 def sample_bilinear(img, dx: float, dy: float) -> np.ndarray:
@@ -110,7 +123,7 @@ def sample_bilinear(img, dx: float, dy: float) -> np.ndarray:
 
 
 def ray(src, theta: float, passes: int, attenuation: float, color_shift: float) -> np.ndarray:
-    """One ray: ``passes`` directional passes of ``src`` (the 1/4 level)."""
+    """One ray: ``passes`` directional passes of ``src`` (the streak level)."""
     cur = np.asarray(src, np.float64)
     d = (math.cos(theta), math.sin(theta))
     for p in range(passes):
@@ -124,7 +137,7 @@ def ray(src, theta: float, passes: int, attenuation: float, color_shift: float) 
 
 
 def streak_level(src, settings) -> np.ndarray:
-    """Mean of the rays at 1/4 resolution (before intensity)."""
+    """Mean of the rays at the level's resolution (before intensity)."""
     angles = rays(settings)
     passes = int(settings.streak_passes)
     acc = np.zeros_like(np.asarray(src, np.float64))
@@ -142,6 +155,7 @@ def streaks_reference(hdr, lw_ref: float, settings, return_level: bool = False):
     """fp64 streak image (h, w, 3), already times streak_intensity, of an HDR frame."""
     hdr = np.asarray(hdr)
     h, w = hdr.shape[:2]
-    level = streak_level(prefilter(hdr, settings.streak_threshold * lw_ref), settings)
-    out = float(settings.streak_intensity) * core_bloom.upsample_bilinear(level, 2, w, h)
+    ds = downscale(settings)
+    level = streak_level(prefilter(hdr, settings.streak_threshold * lw_ref, ds), settings)
+    out = float(settings.streak_intensity) * core_bloom.upsample_bilinear(level, ds.bit_length() - 1, w, h)
     return (out, level) if return_level else out

@@ -9,10 +9,10 @@
     bloom_down{k}   L_k = 2x2 box of B_(k-1), k = 2..n                       [use_bloom]
     bloom_up{k}     U_k = w_k B_k + bilinear U_(k+1) (U_n = w_n B_n), k = n-1..1  [use_bloom, n > 1]
     bloom_energy    reads the smallest level B_n (a few hundred texels)      [use_bloom]
-    streak_prefilter  bright-pass, 4x4 mean -> the 1/4 level S              [use_streaks]
+    streak_prefilter  4x4 (8x8) mean, bright-pass -> the 1/4 (1/8) level     [use_streaks]
     streak{r}.{p}   ray r, pass p: 4 samples at step 4^p along the ray; the last
                     pass adds the ray / rays to the accumulation (Kawase 2003)  [use_streaks]
-    streak_energy   reads the accumulation (1/16 of the frame's texels)      [use_streaks]
+    streak_energy   reads the accumulation (1/16 or 1/64 of the texels)      [use_streaks]
     final           sanitize + bloom U_1 + streaks, white balance, x exposure, blue shift,
                     vignette, tone curve                                     [always]
 MANUAL mode runs no reduction: the bloom threshold then uses the Lw that AUTO would map to
@@ -45,7 +45,7 @@ from .post_streaks import Streaks
 MAX_BLOOM_LEVELS = 6
 
 
-def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: bool = False,
+def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: int = 0,
                white_balance: bool = False, blue_shift: bool = False) -> sl.ShaderSpec:
     samplers = [(0, "FLOAT_2D", "hdr")]
     defines = [(f"TONEMAP_{tonemap}", 1)]
@@ -54,9 +54,9 @@ def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: bool = 
         samplers.append((1, "FLOAT_2D", "bloom"))
         defines.append(("USE_BLOOM", 1))
         push.append(("FLOAT", "bloom_scale"))
-    if streaks:
+    if streaks:  # streaks = the level's reduction, 4 or 8 (0: off)
         samplers.append((2, "FLOAT_2D", "streaks"))
-        defines.append(("USE_STREAKS", 1))
+        defines.append(("USE_STREAKS", int(streaks)))
         push.append(("FLOAT", "streak_scale"))
     if vignette:
         defines.append(("USE_VIGNETTE", 1))
@@ -227,7 +227,7 @@ class PostChain:
     def _streaks(self, clock: PassClock, hdr_tex, s: PostSettings, lw_ref: float, stats: PostStats):
         """The light-streak passes (core/streaks.py, Kawase 2003); returns the accumulation."""
         st = self.streaks
-        st.targets(hdr_tex.width, hdr_tex.height)
+        st.targets(hdr_tex.width, hdr_tex.height, core_streaks.downscale(s))
         with clock("streak_prefilter", lambda: st.fb("src")):
             st.prefilter(hdr_tex, max(float(s.streak_threshold), 0.0) * lw_ref)
         angles = core_streaks.rays(s)
@@ -243,7 +243,8 @@ class PostChain:
     def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, streaks, blue_sigma, fb, w: int,
                h: int) -> None:
         sh = sl.shader(final_spec(s.tonemap, 0 if bloom is None else len(self.bloom.levels), bool(s.use_vignette),
-                                  streaks is not None, bool(s.use_white_balance), bool(s.use_blue_shift)))
+                                  0 if streaks is None else self.streaks.ds, bool(s.use_white_balance),
+                                  bool(s.use_blue_shift)))
         samplers = {"hdr": hdr_tex}
         floats = {"exposure": float(exposure)}
         if bloom is not None:

@@ -1,4 +1,4 @@
-"""Light streaks / star glare on the GPU (Kawase 2003): bright-pass to a 1/4-resolution level,
+"""Light streaks / star glare on the GPU (Kawase 2003): bright-pass to a 1/4- or 1/8-resolution level,
 then per ray ``passes`` directional passes (4 bilinear samples each, step 4^pass), the last
 one averaging the ray into an accumulation target. The final pass adds the accumulation,
 bilinear at each full-resolution pixel (post_tonemap_frag.glsl USE_STREAKS).
@@ -17,12 +17,14 @@ from . import shader_lib as sl
 
 FORMAT = "RGBA32F"
 
-PREFILTER = sl.ShaderSpec(
-    name="hdribl_streak_prefilter",
-    sources=("post_common.glsl", "post_bright.glsl", "post_streak_prefilter_frag.glsl"),
-    samplers=((0, "FLOAT_2D", "hdr"),),
-    push=(("FLOAT", "threshold"), ("FLOAT", "knee")),
-)
+def prefilter_spec(ds: int) -> sl.ShaderSpec:
+    return sl.ShaderSpec(
+        name="hdribl_streak_prefilter",
+        sources=("post_common.glsl", "post_bright.glsl", "post_streak_prefilter_frag.glsl"),
+        samplers=((0, "FLOAT_2D", "hdr"),),
+        push=(("FLOAT", "threshold"), ("FLOAT", "knee")),
+        defines=(("DS", int(ds)),),
+    )
 _PASS_PUSH = (("VEC2", "step_px"), ("VEC4", "w_r"), ("VEC4", "w_g"), ("VEC4", "w_b"))
 
 
@@ -45,19 +47,21 @@ def whole_texels(step) -> bool:
 
 
 class Streaks:
-    """The 1/4-resolution targets (rebuilt when the frame size changes) and the passes."""
+    """The streak level's targets (rebuilt when the frame size or reduction changes) and the passes."""
 
     def __init__(self):
         self._key = None
         self.size = (0, 0)
+        self.ds = 4
         self.t = {}  # name -> (texture, framebuffer): src, a, b (ray ping-pong), acc0, acc1
         self.acc = "acc0"  # the accumulation holding the last result
         self.last = "src"  # the target the last pass wrote (PassClock's finish)
 
-    def targets(self, w: int, h: int):
+    def targets(self, w: int, h: int, ds: int):
         import gpu
 
-        size = core_streaks.level_size(w, h)
+        size = core_streaks.level_size(w, h, ds)
+        self.ds = ds
         if self._key != size:
             self.t = {}
             for name in ("src", "a", "b", "acc0", "acc1"):
@@ -70,7 +74,7 @@ class Streaks:
         return self.t[name][1]
 
     def prefilter(self, hdr_tex, threshold: float) -> None:
-        sh = sl.shader(PREFILTER)
+        sh = sl.shader(prefilter_spec(self.ds))
         sl.draw_fullscreen(sh, self.fb("src"), *self.size, lambda s: sl.bind_inputs(
             s, {"hdr": hdr_tex}, {"threshold": float(threshold), "knee": core_streaks.KNEE * float(threshold)}))
         with self.fb("acc0").bind():
@@ -108,7 +112,7 @@ class Streaks:
 
     def energy(self) -> float:
         """Mean luminance of the accumulated streaks (scene-linear, before intensity): the
-        energy they add per full-resolution pixel (read back: 1/16 of the frame's texels)."""
+        energy they add per full-resolution pixel (read back: 1/16 or 1/64 of the frame's texels)."""
         w, h = self.size
         buf = self.fb(self.acc).read_color(0, 0, w, h, 4, 0, "FLOAT")
         buf.dimensions = w * h * 4

@@ -14,8 +14,8 @@ void main()
   c += bloom_scale * texture(bloom, gl_FragCoord.xy / (2.0 * vec2(textureSize(bloom, 0)))).rgb;
 #endif
 #ifdef USE_STREAKS
-  /* the light-streak accumulation (1/4 resolution, post_streak_frag.glsl), bilinear here */
-  c += streak_scale * texture(streaks, gl_FragCoord.xy / (4.0 * vec2(textureSize(streaks, 0)))).rgb;
+  /* the light-streak accumulation (1/USE_STREAKS resolution, post_streak_frag.glsl), bilinear */
+  c += streak_scale * texture(streaks, gl_FragCoord.xy / (float(USE_STREAKS) * vec2(textureSize(streaks, 0)))).rgb;
 #endif
 #ifdef USE_WHITE_BALANCE
   /* von Kries in Bradford's LMS, as one linear-RGB matrix (core/chromatic.py) */

@@ -159,7 +159,7 @@ class RENDER_PT_hdribl_streaks(_EffectPanel, bpy.types.Panel):
     bl_label = "Light Streaks"
     toggle = "use_streaks"
     fields = ("streak_type", "streak_rotation", "streak_threshold", "streak_intensity", "streak_attenuation",
-              "streak_passes", "streak_color_shift")
+              "streak_passes", "streak_color_shift", "streak_resolution")
 
     def draw(self, context):
         s = context.scene.hdribl
