@@ -45,6 +45,19 @@ def test_bradford_rows_and_reference_identity():
     assert np.abs(m - np.eye(3)).max() < 1e-12  # measured 3.6e-16
 
 
+def test_bradford_d50_to_d65_matches_the_published_matrix():
+    """In XYZ, our 5003 K -> reference transform is Bradford's D50 -> D65 adaptation; Lindbloom's
+    published matrix (brucelindbloom.com, 'Chromatic Adaptation'). A von Kries in XYZ or with
+    another cone space also maps the white but misses these off-diagonal terms."""
+    lindbloom = np.array([[0.9555766, -0.0230393, 0.0631636],
+                          [-0.0282895, 1.0099416, 0.0210077],
+                          [0.0122982, -0.0204830, 1.3299098]])
+    m = chromatic.RGB_TO_XYZ @ chromatic.white_balance_matrix(5003.0) @ np.linalg.inv(chromatic.RGB_TO_XYZ)
+    # our whites are the locus at 5003 / 6504 K, within 1.3e-4 of D50 / D65: measured 6.3e-5;
+    # bound 3e-4 (von Kries in XYZ is off by 0.063)
+    assert np.abs(m - lindbloom).max() < 3e-4, np.abs(m - lindbloom).max()
+
+
 @pytest.mark.parametrize("t, tint", [(3200, 0.0), (2000, 0.0), (9000, 0.0), (5000, 40.0), (6504, -60.0)])
 def test_white_balance_maps_the_light_to_the_reference_white(t, tint):
     """The white of (t, tint), in linear Rec. 709 with Y = 1, becomes the reference white."""
