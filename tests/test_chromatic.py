@@ -163,6 +163,9 @@ def test_blue_shift_is_frame_rate_independent(gpu_run):
     # the adaptation's own bound (test_hdr_gpu: same sub-step grid): measured 0.0; bound 1e-9
     assert max(abs(a[k] - b[k]) for k in shared) < 1e-9
     assert a[0.0] > 0.5 > a[18.0]  # dark: rods; 1 s after the light came on: cones
+    # ... and the rods fade as the eye adapts, not at once: measured 0.59 and 0.15 at 1/12 s
+    # and 1/2 s after the switch (the bright frame's own luminance would give 0.002)
+    assert a[7.0] > 0.5 and a[12.0] > 0.1
 
 
 @pytest.mark.parametrize("name", ["black", "single_1e6"])
