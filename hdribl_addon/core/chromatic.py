@@ -23,8 +23,10 @@ renders its white surfaces white. At the reference temperature and tint 0 it is 
 
 Blue shift (Krawczyk et al. 2005, section on scotopic vision): the rods' share of vision
     sigma(Y) = SIGMA_ROD / (SIGMA_ROD + Y),   Y in cd/m^2, SIGMA_ROD = 0.04 cd/m^2,
-and the colour is blended towards its luminance tinted by the blue of night vision:
-    c' = (1 - sigma) c + sigma L(c) BLUE,   BLUE = (1.05, 0.97, 1.27).
+and the displayed (tone-mapped) colour is blended towards its luminance tinted by the blue of
+night vision:
+    c' = (1 - sigma) c + sigma L(c) BLUE,   BLUE = (1.05, 0.97, 1.27)
+(L(BLUE) = 1.0087: the luminance is kept to 1 %).
 Y is the *adapted* luminance (eq. 5-6 of the seed: the adaptation is integrated in time, so
 sigma follows it frame-rate independently): Y = blue_shift_nits * alpha / e_adapted, the
 scene luminance the adapted exposure maps to the key (the log-average Lw once adapted); MANUAL

@@ -2,7 +2,7 @@
 shaders/post_tonemap_frag.glsl).
 
 Order of the final pass: sanitize -> (+ bloom) (+ streaks) -> (white balance) -> x exposure,
-sanitize -> (blue shift) -> x vignette -> curve.
+sanitize -> x vignette -> curve -> (blue shift).
 * eq. (2) of Jorge & Frishert 2007, per channel: c / (c + 1) (the seed's choice: more saturated);
 * eq. (1), on luminance with the colour ratios kept: c * Ld / L, Ld = L / (L + 1)
   (Reinhard et al. 2002, eq. 3 without the white point);
@@ -75,10 +75,11 @@ def combine(hdr, exposure: float, settings, bloom=None, streaks=None, blue_sigma
         if settings.tonemap != "NONE":  # saturated colours can leave the gamut: no negative light
             c = np.maximum(c, 0.0)
     c = sanitize(c * float(exposure))  # a huge radiance x a large exposure stays finite
-    if settings.use_blue_shift:
-        c = chromatic.blue_shift(c, blue_sigma)
     if settings.use_vignette:
         h, w = c.shape[:2]
         c = c * vignette(w, h, settings.vignette_strength, settings.vignette_radius,
                          settings.vignette_softness)[..., None]
-    return apply_curve(c, settings.tonemap)
+    c = apply_curve(c, settings.tonemap)
+    if settings.use_blue_shift:  # on the displayed colour (Krawczyk et al. 2005: Y' tone-mapped)
+        c = chromatic.blue_shift(c, blue_sigma)
+    return c

@@ -13,8 +13,8 @@
     streak{r}.{p}   ray r, pass p: 4 samples at step 4^p along the ray; the last
                     pass adds the ray / rays to the accumulation (Kawase 2003)  [use_streaks]
     streak_energy   reads the accumulation (1/16 or 1/64 of the texels)      [use_streaks]
-    final           sanitize + bloom U_1 + streaks, white balance, x exposure, blue shift,
-                    vignette, tone curve                                     [always]
+    final           sanitize + bloom U_1 + streaks, white balance, x exposure, vignette,
+                    tone curve, blue shift                                   [always]
 MANUAL mode runs no reduction: the bloom threshold then uses the Lw that AUTO would map to
 the same exposure with alpha = key_base (Lw_ref = key_base / exposure).
 

@@ -27,11 +27,6 @@ void main()
   /* sanitize again: radiance up to float32's 3.4e38 (or a half-float bloom level that
    * overflowed) times a large exposure is Inf, and Inf / (Inf + 1) would be NaN */
   c = sanitize(c * exposure);
-#ifdef USE_BLUE_SHIFT
-  /* scotopic blue shift (Krawczyk et al. 2005): blue_sigma = the rods' share at the adapted
-   * luminance; BLUE = (1.05, 0.97, 1.27) */
-  c = mix(c, luminance(c) * vec3(1.05, 0.97, 1.27), blue_sigma);
-#endif
 #ifdef USE_VIGNETTE
   /* vignette = (strength, radius, softness, aspect); r = 1 at a corner */
   vec2 size = vec2(textureSize(hdr, 0));
@@ -45,6 +40,11 @@ void main()
 #elif defined(TONEMAP_REINHARD_LUMINANCE)
   float l = luminance(c);
   c *= l > 0.0 ? 1.0 / (l + 1.0) : 0.0; /* eq. (1): c * (L / (L + 1)) / L */
+#endif
+#ifdef USE_BLUE_SHIFT
+  /* scotopic blue shift (Krawczyk et al. 2005) on the displayed colour: blue_sigma = the rods'
+   * share at the adapted luminance; BLUE = (1.05, 0.97, 1.27) */
+  c = mix(c, luminance(c) * vec3(1.05, 0.97, 1.27), blue_sigma);
 #endif
   /* premultiplied alpha from the scene pass: transparent film and holdouts stay (0, 0, 0, 0) */
   float a = clamp(src.a, 0.0, 1.0);
