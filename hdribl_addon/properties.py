@@ -175,6 +175,12 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         default=False,
         update=_tag_redraw,
     )
+    use_afterimage: BoolProperty(
+        name="Afterimage",
+        description="Bright lights leave a trail on the eye that fades with scene time (Kawase's afterimage), the same at any frame rate",
+        default=False,
+        update=_tag_redraw,
+    )
     use_white_balance: BoolProperty(
         name="White Balance",
         description="Neutralise the colour of the light: a von Kries adaptation in Bradford's cone space from the white of the temperature and tint below to D65",
@@ -383,6 +389,31 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         min=0.0,
         max=1.0,
         subtype="FACTOR",
+        update=_tag_redraw,
+    )
+    afterimage_threshold: FloatProperty(
+        name="Threshold",
+        description="Luminance above which lights leave an afterimage, as a multiple of the frame's log-average luminance",
+        default=8.0,
+        min=0.0,
+        soft_max=100.0,
+        update=_tag_redraw,
+    )
+    afterimage_intensity: FloatProperty(
+        name="Intensity",
+        description="Weight of the afterimage added to the image",
+        default=0.5,
+        min=0.0,
+        soft_max=4.0,
+        update=_tag_redraw,
+    )
+    afterimage_half_life: FloatProperty(
+        name="Half-Life",
+        description="Scene time in seconds for a trail to fade to half (0 = no trail: the glow follows the lights at once)",
+        default=0.25,
+        min=0.0,
+        soft_max=5.0,
+        subtype="TIME_ABSOLUTE",
         update=_tag_redraw,
     )
     white_balance_temperature: FloatProperty(

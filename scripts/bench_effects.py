@@ -43,7 +43,7 @@ def _interleaved(ctx, variants: dict):
 @case("effects_vs_bloom")
 def effects_vs_bloom(ctx) -> dict:
     """Bare final pass, + bloom (5 levels, 9 taps), + each streak type (3 passes), + white
-    balance, + blue shift: ms, cost over the bare pass, cost / bloom's cost; the STAR chain
+    balance, + blue shift, + afterimage: ms, cost over the bare pass, cost / bloom's cost; the STAR chain
     against its fp64 twin."""
     from hdribl_addon.core.post_settings import PostSettings
 
@@ -53,6 +53,7 @@ def effects_vs_bloom(ctx) -> dict:
         variants[f"streaks_{t.lower()}"] = replace(bare, use_streaks=True, streak_type=t)
     variants["white_balance"] = replace(bare, use_white_balance=True, white_balance_temperature=3200.0)
     variants["blue_shift"] = replace(bare, use_blue_shift=True)
+    variants["afterimage"] = replace(bare, use_afterimage=True)
     ms, out = _interleaved(ctx, variants)
     cost = {k: v - ms["bare"] for k, v in ms.items() if k != "bare"}
     res = dict(ms=ms["streaks_star"], ms_by_variant={k: round(v, 1) for k, v in ms.items()},

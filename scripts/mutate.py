@@ -201,6 +201,13 @@ MUTANTS = [
            "stats.adapted_luminance = alpha / 2.0 ** _clamp_stops(stops)  # Lw once adapted",
            "stats.adapted_luminance = st.log_avg", ("tests/test_chromatic.py",),
            "the blue shift driven by this frame's luminance, not the adapted one"),
+    Mutant("afterimage_decay_per_frame", A + "gpu/post.py",
+           "a.follow(new_src, core_afterimage.decay(dt, s.afterimage_half_life))",
+           "a.follow(new_src, core_afterimage.decay(1.0 / 24.0, s.afterimage_half_life))",
+           ("tests/test_afterimage.py",), "the afterimage decays per frame, not with scene time"),
+    Mutant("afterimage_holds_the_current_source", A + "gpu/post_afterimage.py",
+           "held, prev = self.src, self.cur", "held, prev = new_src, self.cur", ("tests/test_afterimage.py",),
+           "the step towards this frame's source instead of the held one (frame-rate dependent)"),
     # --- engine ------------------------------------------------------------------------------------
     Mutant("viewport_skips_bloom_and_auto_exposure", A + "engine.py",
            "        self.meshes = data.meshes\n",

@@ -59,6 +59,11 @@ class PostSettings:
     streak_passes: int = 3  # passes per ray: the streak is 4^passes texels of the 1/4 level long
     streak_color_shift: float = 0.5  # tint of the streak's far segments (0 = white)
     streak_resolution: str = "AUTO"  # AUTO (1/4 up to 4 rays, else 1/8) | QUARTER | EIGHTH
+    # --- afterimage (core/afterimage.py) ----------------------------------------------------
+    use_afterimage: bool = False
+    afterimage_threshold: float = 8.0  # bright-pass threshold, in multiples of Lw
+    afterimage_intensity: float = 0.5  # weight of the afterimage added to the image
+    afterimage_half_life: float = 0.25  # s of scene time for the trail to fade by half
     # --- chromatic adaptation (core/chromatic.py) --------------------------------------------
     use_white_balance: bool = False
     white_balance_temperature: float = 6504.0  # K of the light to neutralise (6504 = D65: none)
@@ -100,6 +105,9 @@ RANGES = {
     "streak_attenuation": (0.0, 1.0),
     "streak_passes": (1, 4),
     "streak_color_shift": (0.0, 1.0),
+    "afterimage_threshold": (0.0, 1e6),
+    "afterimage_intensity": (0.0, 1000.0),
+    "afterimage_half_life": (0.0, 60.0),
     "white_balance_temperature": (1667.0, 25000.0),
     "white_balance_tint": (-100.0, 100.0),
     "blue_shift_nits": (1e-6, 1e9),

@@ -13,7 +13,10 @@
     streak{r}.{p}   ray r, pass p: 4 samples at step 4^p along the ray; the last
                     pass adds the ray / rays to the accumulation (Kawase 2003)  [use_streaks]
     streak_energy   reads the accumulation (1/16 or 1/64 of the texels)      [use_streaks]
-    final           sanitize + bloom U_1 + streaks, white balance, x exposure, vignette,
+    afterimage_source  4x4 mean, bright-pass -> S (1/4)                      [use_afterimage]
+    afterimage_follow  A = S' + (A - S') 2^(-dt / half-life), S' the previous
+                    frame's source; kept per view                            [use_afterimage]
+    final           sanitize + bloom U_1 + streaks + afterimage, white balance, x exposure, vignette,
                     tone curve, blue shift                                   [always]
 MANUAL mode runs no reduction: the bloom threshold then uses the Lw that AUTO would map to
 the same exposure with alpha = key_base (Lw_ref = key_base / exposure).
@@ -28,6 +31,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..core import afterimage as core_afterimage
 from ..core import bloom as core_bloom
 from ..core import chromatic as core_chromatic
 from ..core import streaks as core_streaks
@@ -38,6 +42,7 @@ from ..core import luminance as core_luminance
 from . import post_reduce
 from . import shader_lib as sl
 from .passes import PassClock
+from .post_afterimage import Afterimage
 from .post_bloom import BloomChain
 from .post_histogram import Histogram
 from .post_streaks import Streaks
@@ -46,7 +51,7 @@ MAX_BLOOM_LEVELS = 6
 
 
 def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: int = 0,
-               white_balance: bool = False, blue_shift: bool = False) -> sl.ShaderSpec:
+               white_balance: bool = False, blue_shift: bool = False, afterimage: bool = False) -> sl.ShaderSpec:
     samplers = [(0, "FLOAT_2D", "hdr")]
     defines = [(f"TONEMAP_{tonemap}", 1)]
     push = [("FLOAT", "exposure")]
@@ -58,6 +63,10 @@ def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: int = 0
         samplers.append((2, "FLOAT_2D", "streaks"))
         defines.append(("USE_STREAKS", int(streaks)))
         push.append(("FLOAT", "streak_scale"))
+    if afterimage:
+        samplers.append((3, "FLOAT_2D", "afterimage"))
+        defines.append(("USE_AFTERIMAGE", 1))
+        push.append(("FLOAT", "afterimage_scale"))
     if vignette:
         defines.append(("USE_VIGNETTE", 1))
         push.append(("VEC4", "vignette"))
@@ -117,6 +126,7 @@ class PostChain:
         self.bloom = BloomChain()
         self.histogram = Histogram()
         self.streaks = Streaks()
+        self.afterimage = Afterimage()
         self.adaptation = core_exposure.Adaptation()
         self.sync_timing = False  # True: finish each pass before timing it (bench)
         self._size = None
@@ -133,8 +143,9 @@ class PostChain:
         return self._out, self._fb
 
     def reset(self) -> None:
-        """Forget the adaptation history (next frame starts at its target)."""
+        """Forget the adaptation history (next frame starts at its target) and the afterimage."""
         self.adaptation = core_exposure.Adaptation()
+        self.afterimage.reset()
 
     # --- the passes ---------------------------------------------------------------------
     def run(self, hdr_tex, settings: PostSettings, dt: float = 0.0):
@@ -163,12 +174,17 @@ class PostChain:
         streaks = None
         if s.use_streaks:
             streaks = self._streaks(clock, hdr_tex, s, lw_ref, stats)
+        after = None
+        if s.use_afterimage:
+            after = self._afterimage(clock, hdr_tex, s, lw_ref, dt)
+        else:
+            self.afterimage.reset()  # turned back on later: starts from that frame
         w, h = hdr_tex.width, hdr_tex.height
         out, fb = self._targets(w, h)
         if s.use_blue_shift:  # Krawczyk et al. 2005: sigma at the adapted luminance in cd/m^2
             stats.blue_shift = core_chromatic.rod_share(float(s.blue_shift_nits) * stats.adapted_luminance)
         with clock("final", lambda: fb):
-            self._final(hdr_tex, s, exposure, bloom, streaks, stats.blue_shift, fb, w, h)
+            self._final(hdr_tex, s, exposure, bloom, streaks, after, stats.blue_shift, fb, w, h)
         stats.passes = list(clock.ms)
         stats.pass_ms = clock.ms
         return out, stats
@@ -240,11 +256,23 @@ class PostChain:
             stats.streak_energy = st.energy() * float(s.streak_intensity)
         return st.result()
 
-    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, streaks, blue_sigma, fb, w: int,
+    def _afterimage(self, clock: PassClock, hdr_tex, s: PostSettings, lw_ref: float, dt: float):
+        """Kawase's afterimage (core/afterimage.py); returns the state texture."""
+        a = self.afterimage
+        a.targets(hdr_tex.width, hdr_tex.height)
+        if not dt > 0.0:  # a still or a first frame: no history
+            a.reset()
+        with clock("afterimage_source", lambda: a.fb(a.src)):
+            new_src = a.source(hdr_tex, max(float(s.afterimage_threshold), 0.0) * lw_ref)
+        with clock("afterimage_follow", lambda: a.fb(a.cur)):
+            a.follow(new_src, core_afterimage.decay(dt, s.afterimage_half_life))
+        return a.result()
+
+    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, streaks, after, blue_sigma, fb, w: int,
                h: int) -> None:
         sh = sl.shader(final_spec(s.tonemap, 0 if bloom is None else len(self.bloom.levels), bool(s.use_vignette),
                                   0 if streaks is None else self.streaks.ds, bool(s.use_white_balance),
-                                  bool(s.use_blue_shift)))
+                                  bool(s.use_blue_shift), after is not None))
         samplers = {"hdr": hdr_tex}
         floats = {"exposure": float(exposure)}
         if bloom is not None:
@@ -253,6 +281,9 @@ class PostChain:
         if streaks is not None:
             samplers["streaks"] = streaks
             floats["streak_scale"] = float(s.streak_intensity)
+        if after is not None:
+            samplers["afterimage"] = after
+            floats["afterimage_scale"] = float(s.afterimage_intensity)
         if s.use_vignette:
             floats["vignette"] = [float(s.vignette_strength), float(s.vignette_radius),
                                   float(s.vignette_softness), w / h]

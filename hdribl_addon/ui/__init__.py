@@ -172,6 +172,12 @@ class RENDER_PT_hdribl_streaks(_EffectPanel, bpy.types.Panel):
                               icon="INFO")
 
 
+class RENDER_PT_hdribl_afterimage(_EffectPanel, bpy.types.Panel):
+    bl_label = "Afterimage"
+    toggle = "use_afterimage"
+    fields = ("afterimage_threshold", "afterimage_intensity", "afterimage_half_life")
+
+
 class RENDER_PT_hdribl_white_balance(_EffectPanel, bpy.types.Panel):
     bl_label = "White Balance"
     toggle = "use_white_balance"
@@ -230,7 +236,7 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
             _props(layout, m, ("ior", "use_exact_fresnel"))
 
 
-classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_streaks,
+classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_streaks, RENDER_PT_hdribl_afterimage,
            RENDER_PT_hdribl_white_balance, RENDER_PT_hdribl_blue_shift, RENDER_PT_hdribl_vignette,
            RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
 
