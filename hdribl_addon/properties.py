@@ -72,7 +72,7 @@ STREAK_TYPES = (
     ("CUSTOM", "Custom", "The number of rays set below"),
 )
 STREAK_RESOLUTIONS = (
-    ("AUTO", "Automatic", "A quarter of the frame for up to 4 rays, an eighth for more, so the streaks cost less than the bloom"),
+    ("AUTO", "Automatic", "A quarter of the frame for up to two oblique rays or six along the axes, an eighth for more, so the streaks cost less than the bloom"),
     ("QUARTER", "1/4", "A quarter of the frame's resolution (Kawase's): thinner streaks, cost grows with the rays"),
     ("EIGHTH", "1/8", "An eighth of the frame's resolution: a quarter of the cost, streaks twice as wide and long"),
 )

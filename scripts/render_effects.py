@@ -2,8 +2,8 @@
 
     python scripts/render_effects.py [--output docs/effects.png] [--size 640 360]
 
-Rows top to bottom, left to right: no effect; light streaks (STAR, 1/8 resolution by AUTO);
-light streaks (CROSS, rotated 10 degrees, 1/4); white balance for a 3200 K light (the scene's
+Rows top to bottom, left to right: no effect; light streaks (STAR); light streaks (CROSS,
+rotated 10 degrees; both at 1/8 resolution by AUTO); white balance for a 3200 K light (the scene's
 daylight turns blue, as a tungsten white balance does outdoors); the 'night' probe without and
 with the night blue shift. The probe is 'sunset' (its sun is in the mirror sphere) except for
 the last two

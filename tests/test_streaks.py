@@ -52,9 +52,13 @@ def test_presets_and_rotation():
     assert len(streaks.rays(PostSettings(streak_type="CUSTOM", streak_rays=5))) == 5
 
 
-def test_auto_resolution_follows_the_rays():
+def test_auto_resolution_follows_the_rays_cost():
     assert [streaks.downscale(PostSettings(streak_type=t)) for t in ("CROSS", "VERTICAL_SLITS", "SNOW_CROSS", "STAR")] \
-        == [4, 4, 8, 8]
+        == [8, 4, 8, 8]
+    # CROSS turned by 45 degrees: four rays along the axes (plain fetches) fit the budget
+    assert streaks.downscale(PostSettings(streak_type="CROSS", streak_rotation=math.pi / 4)) == 4
+    assert streaks.ray_cost(PostSettings(streak_type="CROSS")) == 12
+    assert streaks.downscale(PostSettings(streak_type="VERTICAL_SLITS", streak_rotation=0.3)) == 4
     assert streaks.downscale(PostSettings(streak_type="STAR", streak_resolution="QUARTER")) == 4
     assert streaks.downscale(PostSettings(streak_type="CROSS", streak_resolution="EIGHTH")) == 8
 
@@ -77,11 +81,11 @@ def test_streaks_off_is_the_identical_image(gpu_run):
 
 @pytest.mark.parametrize("stype, res", [("STAR", "AUTO"), ("CROSS", "AUTO"), ("SNOW_CROSS", "AUTO"),
                                         ("VERTICAL_SLITS", "AUTO"), ("CUSTOM", "AUTO"), ("STAR", "QUARTER"),
-                                        ("CROSS", "EIGHTH")])
+                                        ("CROSS", "QUARTER")])
 def test_streaks_on_match_fp64(gpu_run, stype, res):
     """Every preset, rotated off the texel grid (bilinear samples), with a colour shift; CUSTOM
     has 5 rays, which (unlike the symmetric presets) tells a ray from its opposite. AUTO is
-    1/4 for CROSS and the slits, 1/8 for the others."""
+    1/4 for the slits, 1/8 for the others."""
     img = _point_frame()
     s = replace(LINEAR, use_streaks=True, streak_type=stype, streak_rays=5, streak_rotation=0.2, streak_threshold=2.0,
                 streak_intensity=2.0, streak_passes=3, streak_color_shift=0.8, streak_resolution=res)

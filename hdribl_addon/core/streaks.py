@@ -3,8 +3,8 @@ DOUBLE-S.T.E.A.L (Wreckless)", GDC): fp64 reference of gpu/post_streaks.py.
 
 * Source: the frame's 4x4 block means, then their bright-pass (core/bloom.py bright_pass,
   threshold T = streak_threshold * Lw, soft knee KNEE * T): the streaks run at 1/4 resolution,
-  as Kawase's did, and in his order (downscale, then bright-pass); 1/8 for more than 4 rays
-  with streak_resolution AUTO (DOWNSCALES: the cost budget). Sizes that are not a multiple of
+  as Kawase's did, and in his order (downscale, then bright-pass); 1/8 with streak_resolution
+  AUTO when the rays would cost more than the budget (DOWNSCALES, AUTO_QUARTER_BUDGET). Sizes that are not a multiple of
   the reduction clamp to the edge (ceil(n / ds) texels).
 * One ray in direction d (unit vector at angle theta, in texels of the level, y up):
   P passes, pass p = 0..P-1 with step b^p (b = SAMPLES = 4 samples per pass):
@@ -39,10 +39,13 @@ from .luminance import REC709
 
 SAMPLES = 4  # b: samples per pass (Kawase: 4); the step of pass p is b^p texels
 # the streak level is 1/downscale of the frame: 4 (Kawase's) or 8. streak_resolution AUTO takes
-# 1/4 for up to 4 rays and 1/8 for more, so every type costs less than the bloom chain on
-# llvmpipe (bench.py effects_vs_bloom: STAR at 1/4 measured 1.4-1.5x the bloom)
+# 1/4 while the rays' cost stays within AUTO_QUARTER_BUDGET, else 1/8, so every type costs less
+# than the bloom chain on llvmpipe (bench.py effects_vs_bloom, 1080p, in one run: STAR at 1/4
+# 1.4-1.5x the bloom, CROSS (4 diagonal rays) at 1/4 0.8-1.1x). A ray along x or y costs 1 (plain
+# fetches), any other ray FILTERED_COST (llvmpipe's filtered fetch costs ~3 plain ones, README).
 DOWNSCALES = {"QUARTER": 4, "EIGHTH": 8}
-AUTO_MAX_QUARTER_RAYS = 4
+FILTERED_COST = 3
+AUTO_QUARTER_BUDGET = 6  # two oblique rays, or up to six along the axes
 KNEE = 0.5  # soft knee half-width as a fraction of the threshold (as the bloom's default)
 # per-sample tints of the last pass (the far segments of the streak), at colour shift 1
 TINTS = ((1.0, 1.0, 1.0), (1.0, 0.6, 0.35), (0.7, 0.4, 1.0), (0.35, 0.6, 1.0))
@@ -74,11 +77,22 @@ def pass_weights(p: int, attenuation: float, color_shift: float = 0.0) -> np.nda
     return w / w.sum(axis=0, keepdims=True)
 
 
+def along_axis(theta: float) -> bool:
+    """True for a ray along +-x or +-y: its steps 4^p (cos, sin) are whole texels, so its
+    bilinear samples sit on texel centres (the GPU's plain-fetch path, TEXEL_STEP)."""
+    c, s = math.cos(theta), math.sin(theta)
+    return all(abs(v - round(v)) < 1e-6 for v in (c, s))
+
+
+def ray_cost(settings) -> int:
+    return sum(1 if along_axis(t) else FILTERED_COST for t in rays(settings))
+
+
 def downscale(settings) -> int:
-    """4 or 8: the streak level's reduction (streak_resolution; AUTO by the number of rays)."""
+    """4 or 8: the streak level's reduction (streak_resolution; AUTO by the rays' cost)."""
     if settings.streak_resolution in DOWNSCALES:
         return DOWNSCALES[settings.streak_resolution]
-    return 4 if len(rays(settings)) <= AUTO_MAX_QUARTER_RAYS else 8
+    return 4 if ray_cost(settings) <= AUTO_QUARTER_BUDGET else 8
 
 
 def level_size(width: int, height: int, ds: int = 4) -> tuple[int, int]:

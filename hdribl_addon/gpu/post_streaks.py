@@ -41,11 +41,6 @@ def pass_spec(accumulate: bool, texel_step: bool) -> sl.ShaderSpec:
     )
 
 
-def whole_texels(step) -> bool:
-    """True when both components of ``step`` are integers to 1e-6 texels (a ray along x or y)."""
-    return all(abs(c - round(c)) < 1e-6 for c in step)
-
-
 class Streaks:
     """The streak level's targets (rebuilt when the frame size or reduction changes) and the passes."""
 
@@ -99,7 +94,7 @@ class Streaks:
             floats["acc_scale"] = 1.0 / rays
         else:
             dst = "a" if p % 2 == 0 else "b"
-        spec = pass_spec(last, whole_texels(step_px))
+        spec = pass_spec(last, core_streaks.along_axis(theta))
         sl.draw_fullscreen(sl.shader(spec), self.fb(dst), *self.size,
                            lambda s: sl.bind_inputs(s, samplers, floats))
         if last:
