@@ -79,6 +79,7 @@ def render_final(engine, final: FinalRender, depsgraph) -> None:
     for w in warnings:
         engine.report({"WARNING"}, f"HDR IBL: {w}")
     result.stats["warnings"] = warnings
+    result.stats["frame"] = depsgraph.scene.frame_current  # the exposure track (hdribl.keyframe_exposure)
     x0, y0, x1, y1 = bridge.border_rect(depsgraph.scene)
     display, bad = _finite(result.display[y0:y1, x0:x1])
     hdr, bad_hdr = _finite(result.hdr[y0:y1, x0:x1])
@@ -128,6 +129,13 @@ class ViewportSession:
         self.log.record(result)
         frames.publish(depsgraph.scene, self.log)
         return self.pipeline.display_texture, result.stats
+
+
+def draw_hud(stats: dict, width: int, height: int, scale: float = 1.0):
+    """The exposure HUD (ui/hud.py) of a viewport frame's ``stats``, in region pixel space."""
+    from .ui import hud
+
+    return hud.draw(hud.content(stats), width, height, scale)
 
 
 def viewport_pixel_size(scene, display_pixel_size: float = 1.0) -> int:
@@ -187,6 +195,8 @@ class HDRIBLRenderEngine(bpy.types.RenderEngine):
         draw_texture_2d(tex, (0, 0), region.width, region.height)
         self.unbind_display_space_shader()
         gpu.state.blend_set("NONE")
+        if depsgraph.scene.hdribl.show_hud:  # over the frame on screen, never in the frame itself
+            draw_hud(stats, region.width, region.height, context.preferences.system.ui_scale)
         if stats.get("post", {}).get("adapting"):
             self.tag_redraw()  # exposure still moving towards its target
 

@@ -72,7 +72,39 @@ BRDFS = (
 )
 
 
+def _gallery_items(self, context):
+    from .ui import gallery
+
+    return gallery.items(self, context)
+
+
+def _gallery_get(self) -> int:
+    from .ui import gallery
+
+    return gallery.index_of(self)
+
+
+def _gallery_set(self, value: int) -> None:
+    from .ui import gallery
+
+    gallery.choose(self, value)
+
+
 class HDRIBL_WorldSettings(bpy.types.PropertyGroup):
+    use_world_environment: BoolProperty(
+        name="Use World Environment Texture",
+        description="Light the scene with the World's Environment Texture image (its projection and Mapping rotation included), as Cycles and EEVEE show it, instead of the probe file",
+        default=False,
+        update=_tag_redraw,
+    )
+    gallery: EnumProperty(
+        name="Probe Gallery",
+        description="The shipped probes and recently used probe files; choosing one sets the probe file",
+        items=_gallery_items,
+        get=_gallery_get,
+        set=_gallery_set,
+        options={"SKIP_SAVE"},
+    )
     probe: StringProperty(
         name="Probe",
         description="Light probe image (.hdr, .exr). Empty: the World's Environment Texture image if there is one, else the default shipped probe",
@@ -154,6 +186,12 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     use_vignette: BoolProperty(
         name="Vignette",
         description="Darken the frame towards its corners",
+        default=False,
+        update=_tag_redraw,
+    )
+    show_hud: BoolProperty(
+        name="Exposure HUD",
+        description="Show the automatic exposure at work in the corner of the Rendered viewport: current and target EV, log-average, key range and key, a log-luminance histogram and the time of each pass group. Never part of a render",
         default=False,
         update=_tag_redraw,
     )
@@ -353,7 +391,7 @@ class HDRIBL_MaterialSettings(bpy.types.PropertyGroup):
 
 
 # --- files saved before the probe settings moved to the World --------------------------------
-PROBE_SETTINGS = tuple(HDRIBL_WorldSettings.__annotations__)
+PROBE_SETTINGS = tuple(n for n in HDRIBL_WorldSettings.__annotations__ if n not in ("gallery", "use_world_environment"))
 
 
 # enum items by setting: an old file stores an enum as its item's index

@@ -126,11 +126,14 @@ def scene_warnings(scene) -> list[str]:
     image that is missing (the fallback probe is named), a panorama camera (rendered as a
     perspective one). The engine reports them (WARNING) and the probe panel shows them."""
     out = []
-    if scene.world is not None and not scene.world.hdribl.probe:
+    if scene.world is not None and (not scene.world.hdribl.probe or scene.world.hdribl.use_world_environment):
         missing = missing_world_image(scene)
         if missing is not None:
             out.append(f"World image {os.path.basename(missing) or missing!r} not found ({missing}): "
                        f"lit by the shipped probe {os.path.splitext(DEFAULT_PROBE_NAME)[0]!r} instead")
+        elif scene.world.hdribl.use_world_environment and world_environment(scene) is None:
+            out.append("the World has no Environment Texture with an image: "
+                       f"lit by the shipped probe {os.path.splitext(DEFAULT_PROBE_NAME)[0]!r}")
     cam = scene.camera
     if cam is not None and cam.type == "CAMERA" and cam.data.type == "PANO":
         out.append(f"camera {cam.name!r} is a panorama camera: HDR IBL renders it as a perspective camera")
@@ -139,7 +142,7 @@ def scene_warnings(scene) -> list[str]:
 
 def probe_request(scene) -> ProbeRequest:
     """Which probe the scene asks for, from its World (``world.hdribl``): the probe file if one
-    is set, else the World's Environment Texture (its projection and Mapping rotation
+    is set and ``use_world_environment`` is off, else the World's Environment Texture (its projection and Mapping rotation
     included), else the shipped default. A scene without a World gets the shipped default
     probe with the default settings (ProbeRequest's)."""
     world = scene.world
@@ -148,7 +151,7 @@ def probe_request(scene) -> ProbeRequest:
     s = world.hdribl
     rotation = float(s.probe_rotation)
     layout = s.probe_layout
-    if s.probe:
+    if s.probe and not s.use_world_environment:
         path = bpy.path.abspath(s.probe, library=world.library)
     else:
         env = world_environment(scene)

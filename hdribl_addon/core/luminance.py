@@ -101,6 +101,20 @@ HIST_LOG2_MAX = 20.0
 HIST_SAMPLES = 1 << 19
 
 
+# The HUD (ui/hud.py) and the frame statistics keep a coarse copy of the frame's histogram:
+# HUD_BINS bins over the same 40 stops (each the sum of HIST_BINS / HUD_BINS fine bins, 0.625
+# stops wide), so a frame's statistics stay small (64 floats) in the 1024-frame history.
+HUD_BINS = 64
+
+
+def coarse_histogram(counts, bins: int = HUD_BINS) -> tuple[float, ...]:
+    """``counts`` (HIST_BINS fine bins) summed into ``bins`` equal groups (HIST_BINS % bins == 0)."""
+    c = np.asarray(counts, np.float64).ravel()
+    if c.size % bins:
+        raise ValueError(f"{c.size} bins do not split into {bins} groups")
+    return tuple(float(v) for v in c.reshape(bins, -1).sum(axis=1))
+
+
 def hist_stride(width: int, height: int, samples: int = HIST_SAMPLES) -> int:
     """Sampling stride of the histogram for a width x height frame (1 = every pixel)."""
     s = 1

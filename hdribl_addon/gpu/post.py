@@ -70,6 +70,7 @@ class PostStats:
     valid_fraction: float | None = None  # pixels with finite luminance
     bloom_energy: float | None = None  # mean scene-linear luminance added by the bloom
     adapting: bool = False  # exposure still moving (viewport: keep redrawing)
+    histogram: tuple | None = None  # log2-luminance counts, HUD_BINS bins over HIST_LOG2_MIN..MAX (AUTO + percentiles)
     passes: list = field(default_factory=list)  # passes that ran, in order
     notes: list = field(default_factory=list)  # settings that were NaN and replaced (clamped())
     reduction: str = ""
@@ -165,6 +166,8 @@ class PostChain:
         stats.alpha, stats.target_stops = alpha, target
         stats.lmin, stats.lmax, stats.lw = st.lmin, st.lmax, st.log_avg
         stats.valid_fraction = st.valid / max(st.valid + st.invalid, 1)
+        if hist is not None:
+            stats.histogram = core_luminance.coarse_histogram(hist)
         return stats.exposure, st.log_avg
 
     def _bloom(self, clock: PassClock, hdr_tex, s: PostSettings, exposure: float, lw_ref: float,

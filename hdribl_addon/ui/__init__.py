@@ -1,11 +1,16 @@
-"""Panels of the HDR IBL engine: World properties (light probe), Render properties (exposure,
-effects) and Material properties (BRDF). Blender's generic panels (output, format, colour management, material
-slots, world surface) are opened to the engine through their COMPAT_ENGINES."""
+"""Panels of the HDR IBL engine: World properties (light probe gallery, probe information),
+Render properties (exposure, effects), Material properties (BRDF) and the 3D viewport's
+sidebar (look development: probe, exposure, HUD, bake). Every panel polls for the HDRIBL engine.
+Blender's generic panels (output, format, colour management, material slots, world surface)
+are opened to the engine through their COMPAT_ENGINES."""
 from __future__ import annotations
+
+import os
 
 import bpy
 
 from .. import frames
+from .. import operators
 from .. import scene as bridge
 
 ENGINE = "HDRIBL"
@@ -40,7 +45,8 @@ class HDRIBLPanel:
 
 
 class WORLD_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
-    """The World's light probe (world.hdribl) and what the last frame of the scene made of it."""
+    """The World's light probe (world.hdribl): the gallery of shipped and recent probes, the
+    file browser, or the World's Environment Texture; layout, rotation and GPU settings."""
 
     bl_label = "Light Probe"
     bl_context = "world"
@@ -55,29 +61,59 @@ class WORLD_PT_hdribl_probe(HDRIBLPanel, bpy.types.Panel):
             for w in bridge.scene_warnings(context.scene):
                 layout.label(text=w, icon="ERROR")
             return
-        s = context.world.hdribl
-        layout.prop(s, "probe")
+        draw_probe_choice(layout, context.world.hdribl, context.scene)
+        _props(layout.column(), context.world.hdribl, ("storage", "cube_size", "irradiance"))
+
+
+def draw_probe_choice(layout, s, scene) -> None:
+    """Gallery, file, World-texture switch, layout and rotation (World tab and 3D view N-panel)."""
+    layout.prop(s, "use_world_environment")
+    if s.use_world_environment:
+        env = bridge.world_environment(scene)
+        layout.label(text=f"Environment Texture: {os.path.basename(env.path)}" if env is not None
+                     else "No Environment Texture with an image in the World's nodes", icon="WORLD")
+    else:
+        layout.template_icon_view(s, "gallery", show_labels=True, scale=5.0, scale_popup=4.0)
+        row = layout.row(align=True)
+        row.prop(s, "probe")
+        row.operator("hdribl.probe_open", text="", icon="FILEBROWSER")
         if not s.probe:
             layout.label(text="Empty: the World's Environment Texture, else the default probe", icon="INFO")
-        for w in bridge.scene_warnings(context.scene):
-            layout.label(text=w, icon="ERROR")
-        _props(layout, s, ("probe_layout", "probe_rotation"))
-        _props(layout.column(), s, ("storage", "cube_size", "irradiance"))
+    for w in bridge.scene_warnings(scene):
+        layout.label(text=w, icon="ERROR")
+    _props(layout, s, ("probe_layout", "probe_rotation"))
+
+
+class WORLD_PT_hdribl_probe_info(HDRIBLPanel, bpy.types.Panel):
+    """What the last frame of the scene made of the probe (gpu/probe_gpu.py GPUProbe.info)."""
+
+    bl_label = "Probe Information"
+    bl_context = "world"
+    bl_parent_id = "WORLD_PT_hdribl_probe"
+
+    @classmethod
+    def poll(cls, context):
+        return super().poll(context) and context.world is not None
+
+    def draw(self, context):
+        layout = self.layout
         last = _last_frame(context.scene)
-        if last is not None:
-            info = last.stats["probe"]  # gpu/probe_gpu.py GPUProbe.info
-            box = layout.box()
-            w, h = info["resolution"]
-            box.label(text=f"{w} x {h} {info['layout']}, {info['storage']} {info['cube_size']}²")
-            box.label(text=f"Dynamic range: {info['dynamic_range_stops']:.1f} stops")
-            box.label(text=f"Peak: {info['peak']:.4g}")
-            box.label(text=f"Clamped energy: {info['clamped_energy']:.3%}")
-            box.label(text=f"GPU memory: {info['memory_bytes'] / 2**20:.1f} MiB")
-            if last.irradiance_error is not None:  # computed here, on the panel's first draw
-                err = last.irradiance_error()["mean"]
-                box.label(text=f"Irradiance {info['irradiance']['method']}: est. error {err:.1%}")
-            for w in info["warnings"]:
-                box.label(text=w, icon="ERROR")
+        if last is None:
+            layout.label(text="Render the scene or open the Rendered viewport to see the probe's statistics")
+            return
+        info = last.stats["probe"]  # gpu/probe_gpu.py GPUProbe.info
+        box = layout.box()
+        w, h = info["resolution"]
+        box.label(text=f"{w} x {h} {info['layout']}, {info['storage']} {info['cube_size']}²")
+        box.label(text=f"Dynamic range: {info['dynamic_range_stops']:.1f} stops")
+        box.label(text=f"Peak: {info['peak']:.4g}")
+        box.label(text=f"Clamped energy: {info['clamped_energy']:.3%}")
+        box.label(text=f"GPU memory: {info['memory_bytes'] / 2**20:.1f} MiB")
+        if last.irradiance_error is not None:  # computed here, on the panel's first draw
+            err = last.irradiance_error()["mean"]
+            box.label(text=f"Irradiance {info['irradiance']['method']}: est. error {err:.1%}")
+        for w in info["warnings"]:
+            box.label(text=w, icon="ERROR")
 
 
 def _last_frame(scene):
@@ -115,6 +151,11 @@ class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
                 sub = layout.column()
                 _props(sub, s, ("adapt_speed_up", "adapt_speed_down", "adapt_delay"))
         layout.prop(s, "tonemap")
+        draw_color_management_check(layout, context.scene)
+        row = layout.row(align=True)
+        row.operator("hdribl.bake_exposure", icon="CHECKMARK")
+        row.operator("hdribl.keyframe_exposure", icon="KEY_HLT")
+        layout.prop(s, "show_hud")
         last = _last_frame(context.scene)
         if last is not None:
             post = last.stats["post"]  # gpu/post.py PostStats.as_dict()
@@ -124,6 +165,41 @@ class RENDER_PT_hdribl_exposure(HDRIBLPanel, bpy.types.Panel):
                       icon="INFO")
             if post["lw"] is not None:  # AUTO frames only
                 box.label(text=f"Log-average {post['lw']:.4g}, min {post['lmin']:.3g}, max {post['lmax']:.4g}")
+
+
+def draw_color_management_check(layout, scene) -> None:
+    """The warning and one-click fix when the view transform would tone-map a second time."""
+    issue = operators.color_management_issue(scene)
+    if issue is not None:
+        col = layout.column()
+        col.alert = True
+        col.label(text=issue, icon="ERROR")
+        col.operator("hdribl.fix_color_management", icon="COLOR")
+
+
+class VIEW3D_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
+    """The look-development controls in the 3D viewport's sidebar (N), tab HDR IBL."""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "HDR IBL"
+    bl_label = "Look Development"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        scene = context.scene
+        if scene.world is not None:
+            draw_probe_choice(layout, scene.world.hdribl, scene)
+        else:
+            layout.label(text="No World: lit by the shipped default probe", icon="INFO")
+        s = scene.hdribl
+        _props(layout, s, ("exposure_mode", "exposure", "tonemap", "show_hud"))
+        draw_color_management_check(layout, scene)
+        row = layout.row(align=True)
+        row.operator("hdribl.bake_exposure", icon="CHECKMARK")
+        row.operator("hdribl.keyframe_exposure", icon="KEY_HLT")
 
 
 class _EffectPanel(HDRIBLPanel):
@@ -189,7 +265,7 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
             _props(layout, m, ("ior", "use_exact_fresnel"))
 
 
-classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
+classes = (WORLD_PT_hdribl_probe, WORLD_PT_hdribl_probe_info, VIEW3D_PT_hdribl, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
            RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
 
 
@@ -201,6 +277,9 @@ def register():
 
 
 def unregister():
+    from . import gallery
+
+    gallery.unregister()  # the preview collection and its thumbnails
     for panel in _compat_panels():
         panel.COMPAT_ENGINES.discard(ENGINE)
     for c in reversed(classes):
