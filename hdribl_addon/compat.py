@@ -15,6 +15,8 @@ with the place that handles them: docs/platform.md has the measurements.
 | image format: multilayer EXR needs ``media_type``     | 5.0+           | :func:`set_image_format`             |
 | EEVEE's engine id ``BLENDER_EEVEE_NEXT``               | 4.2-4.5        | :func:`eevee_engine_id`              |
 | extension ``blender_version_min``                     | 4.2+ (format)  | blender_manifest.toml: 4.5.0         |
+| ``Action.fcurves`` gone: F-curves live in the layered | 5.0+           | :func:`action_fcurves`               |
+|   action's channelbags (4.4+ has both)                |                |                                      |
 
 ``bpy`` is imported lazily so gpu/ and core/ (which never import bpy) stay importable anywhere.
 """
@@ -49,3 +51,12 @@ def eevee_engine_id() -> str:
 
     engines = {e.identifier for e in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items}
     return "BLENDER_EEVEE" if "BLENDER_EEVEE" in engines else "BLENDER_EEVEE_NEXT"
+
+
+def action_fcurves(action) -> list:
+    """Every F-curve of ``action``. 4.4+ actions are layered (layers -> strips -> channelbags ->
+    fcurves); 5.0 removed the legacy ``Action.fcurves``, which 4.5 still has."""
+    if blender_version() >= (5, 0, 0):
+        return [fc for layer in action.layers for strip in layer.strips for bag in strip.channelbags
+                for fc in bag.fcurves]
+    return list(action.fcurves)

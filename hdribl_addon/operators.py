@@ -75,10 +75,10 @@ class HDRIBL_OT_bake_exposure(bpy.types.Operator):
             self.report({"ERROR"}, "No frame of this scene rendered yet: render it or open the Rendered viewport")
             return {"CANCELLED"}
         s = scene.hdribl
-        was = s.exposure_mode
+        was = s.bl_rna.properties["exposure_mode"].enum_items[s.exposure_mode].name
         s.exposure_mode = "MANUAL"
         s.exposure = stops
-        self.report({"INFO"}, f"Exposure baked: {stops:+.2f} stops, Manual (was {was.title()})")
+        self.report({"INFO"}, f"Exposure baked: {stops:+.2f} stops, Manual (was {was})")
         return {"FINISHED"}
 
 
@@ -149,7 +149,7 @@ class HDRIBL_OT_probe_open(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.world is not None
+        return context.scene is not None and context.scene.world is not None
 
     def invoke(self, context, event):
         context.window_manager.fileselect_add(self)
@@ -165,7 +165,7 @@ class HDRIBL_OT_probe_open(bpy.types.Operator):
         if not path.lower().endswith(gallery.PROBE_EXTENSIONS):
             self.report({"ERROR"}, f"Not a probe image ({', '.join(gallery.PROBE_EXTENSIONS)}): {path}")
             return {"CANCELLED"}
-        s = context.world.hdribl
+        s = context.scene.world.hdribl
         s.probe = self.filepath
         s.use_world_environment = False
         gallery.remember(path)

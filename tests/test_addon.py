@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import bpy
+import bpy.utils.previews
 import numpy as np
 import pytest
 
@@ -23,6 +24,8 @@ def _snapshot():
     props |= {("load_post", h.__name__) for h in bpy.app.handlers.load_post if h.__module__.startswith("hdribl_addon")}
     compat = {p.__name__ for p in bpy.types.Panel.__subclasses__()
               if "HDRIBL" in getattr(p, "COMPAT_ENGINES", ()) and not p.__module__.startswith("hdribl_addon")}
+    if bpy.utils.previews._uuid_open:  # the gallery's thumbnails: open preview collections
+        props.add(("previews", len(bpy.utils.previews._uuid_open)))
     return types, props, compat
 
 
@@ -31,11 +34,14 @@ def test_register_unregister_leaves_nothing(addon):
     clean = _snapshot()
     assert clean == (set(), set(), set()), clean
     registered = None
+    from hdribl_addon.ui import gallery
+
     for _ in range(20):
         addon.register()
+        assert gallery.icon_id(gallery.shipped_probes()[0][1]) >= 0  # the gallery's previews in use
         now = _snapshot()
         registered = registered or now
-        assert now == registered
+        assert now == registered and ("previews", 1) in now[1]
         assert "HDRIBL" in {getattr(c, "bl_idname", "") for c in bpy.types.RenderEngine.__subclasses__()}
         addon.unregister()
         assert _snapshot() == clean

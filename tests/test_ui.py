@@ -14,7 +14,7 @@ import pytest
 class Layout:
     def __init__(self, log):
         self.log = log
-        self.use_property_split = self.use_property_decorate = self.active = False
+        self.use_property_split = self.use_property_decorate = self.active = self.alert = False
 
     def prop(self, owner, name, **kw):
         assert hasattr(owner, name), f"{type(owner).__name__} has no property {name!r}"
@@ -30,6 +30,19 @@ class Layout:
     def template_ID(self, owner, name, **kw):
         assert name in owner.bl_rna.properties, name
         self.log.append("template:" + name)
+
+    def template_icon_view(self, owner, name, **kw):
+        prop = owner.bl_rna.properties[name]
+        assert prop.type == "ENUM", name
+        getattr(owner, name)  # the enum's get() and items() run, as Blender's draw runs them
+        self.log.append("icons:" + name)
+
+    def operator(self, idname, **kw):
+        module, name = idname.split(".")
+        assert hasattr(getattr(bpy.ops, module), name), idname
+        assert getattr(getattr(bpy.ops, module), name).get_rna_type() is not None, idname
+        self.log.append("op:" + idname)
+        return SimpleNamespace()
 
     row = box = column
 

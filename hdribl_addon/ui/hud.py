@@ -41,16 +41,18 @@ def _log2(v):
     return math.log2(v) if v is not None and v > 0 and math.isfinite(v) else None
 
 
-def pass_groups(stats: dict) -> list[tuple[str, float]]:
-    """(group, ms) of the frame: the pipeline's passes, then the post chain's by kind."""
+def pass_groups(stats: dict) -> tuple[list[tuple[str, float]], list[tuple[str, float]]]:
+    """(group, ms) of the frame: the pipeline's passes, and the post chain's by kind (their
+    sum is the pipeline's "post")."""
     pipe = stats.get("pass_ms", {})
-    out = [(g, float(pipe[g])) for g in PIPELINE_GROUPS if g in pipe]
+    top = [(g, float(pipe[g])) for g in PIPELINE_GROUPS if g in pipe]
     post = stats.get("post", {}).get("pass_ms", {})
+    sub = []
     for label, prefixes in POST_GROUPS:
         ms = [v for k, v in post.items() if k.startswith(prefixes)]
         if ms:
-            out.append((label, float(sum(ms))))
-    return out
+            sub.append((label, float(sum(ms))))
+    return top, sub
 
 
 def content(stats: dict) -> HudContent:
@@ -66,9 +68,11 @@ def content(stats: dict) -> HudContent:
     if post["lw"] is not None:
         c.lines.append(f"Lw {_g(post['lw'])}  Lmin {_g(post['lmin'])}  Lmax {_g(post['lmax'])}  "
                        f"\u03b1 {_g(post['alpha'])}")
-    groups = pass_groups(stats)
-    if groups:
-        c.lines.append("  ".join(f"{g} {ms:.1f}" for g, ms in groups) + " ms")
+    top, sub = pass_groups(stats)
+    if top:
+        c.lines.append("  ".join(f"{g} {ms:.1f}" for g, ms in top) + " ms")
+    if sub:
+        c.lines.append("post: " + "  ".join(f"{g} {ms:.1f}" for g, ms in sub) + " ms")
     hist = post.get("histogram")
     if hist:
         width = (HIST_LOG2_MAX - HIST_LOG2_MIN) / len(hist)
