@@ -305,6 +305,39 @@ def eevee_baseline(ctx):
                 if last is not None else None)
 
 
+@case("viewport_frame", gpu=False)
+def viewport_frame(ctx):
+    """The viewport path (ViewportSession.draw, what view_draw runs) at 1280 x 720 with a
+    16k-triangle diffuse sphere and a cube under the default probe, full default look (AUTO
+    exposure with percentiles, adaptation, bloom): warm frame ms and fps, a frame after an edit
+    of the cube (only it is re-read and uploaded), the HUD's draw time, and the lean floor
+    (MANUAL exposure, no bloom). Fixed size (the issue's viewport target), whatever --size says."""
+    import bpy
+
+    from hdribl_addon import headless
+
+    if not hasattr(bpy.types.Scene, "hdribl"):
+        import hdribl_addon
+
+        hdribl_addon.register()
+    w, h = 1280, 720
+    scene, old = bench_lib.viewport_scene(16384)
+    try:
+        tris = sum(len(o.data.polygons) for o in scene.objects if o.type == "MESH" and len(o.data.polygons) > 6)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        cube = next(o for o in scene.objects if o.name.endswith("_cube"))
+        r = headless.run_in_gpu_context(bench_lib.viewport_frames, depsgraph, w, h, ctx.repeat, cube)
+        # the floor of the path: manual exposure, no bloom (no reduction, histogram, blur)
+        scene.hdribl.exposure_mode, scene.hdribl.use_bloom = "MANUAL", False
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        lean = headless.run_in_gpu_context(bench_lib.viewport_frames, depsgraph, w, h, ctx.repeat)
+        r.update(lean_ms=lean["ms"], lean_fps=1e3 / lean["ms"], lean_pass_ms=lean["pass_ms"])
+    finally:
+        bench_lib.drop_scene(scene, old)
+    r.update(ref_ms=None, fps=1e3 / r["ms"], edit_fps=1e3 / r["edit_ms"], size=[w, h], triangles=tris)
+    return r
+
+
 # probe cases (cube storage formats, irradiance, caching) and sweeps of the user-facing quality
 # knobs (cube size, irradiance method, bloom taps/levels): importing them registers their cases
 import bench_probe  # noqa: E402, F401

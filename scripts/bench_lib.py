@@ -134,3 +134,116 @@ def errors(disp, ref):
     rel = np.abs(d - ref) / np.maximum(np.abs(ref), 1e-3)
     return dict(median_rel_err=float(np.median(rel)), p999_rel_err=float(np.percentile(rel, 99.9)),
                 max_abs_err=float(np.abs(d - ref).max()))
+
+
+def viewport_scene(triangles: int = 16384, name: str = "bench_viewport"):
+    """A scene of its own (made the window's scene) for the viewport-path case: a UV sphere of
+    about ``triangles`` triangles (2 s (r - 1) for s segments and r rings: 128 x 65 = 16128) with a
+    diffuse material, lit by the shipped default probe. Returns (scene, the scene it replaced)."""
+    import bmesh
+    import bpy
+
+    rings = 65
+    segments = max(8, round(triangles / (2 * (rings - 1))))
+    scene = bpy.data.scenes.new(name)
+    old = bpy.context.window.scene
+    bpy.context.window.scene = scene
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_uvsphere(bm, u_segments=segments, v_segments=rings, radius=1.0)
+    bmesh.ops.triangulate(bm, faces=bm.faces)
+    bm.to_mesh(mesh)
+    bm.free()
+    obj = bpy.data.objects.new(name, mesh)
+    scene.collection.objects.link(obj)
+    mat = bpy.data.materials.new(name)
+    mat.hdribl.brdf = "DIFFUSE"
+    mesh.materials.append(mat)
+    small = bpy.data.meshes.new(name + "_cube")  # the object the edit series changes
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=0.5)
+    bm.to_mesh(small)
+    bm.free()
+    cube = bpy.data.objects.new(name + "_cube", small)
+    cube.location = (1.4, -0.5, 0.6)
+    scene.collection.objects.link(cube)
+    cam = bpy.data.objects.new(name + "_camera", bpy.data.cameras.new(name + "_camera"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -4.0, 0.0), (1.5707963, 0.0, 0.0)
+    scene.camera = cam
+    scene.render.engine = "HDRIBL"
+    scene.world = bpy.data.worlds.new(name)
+    return scene, old
+
+
+def drop_scene(scene, old) -> None:
+    """Put the window's scene back and delete the bench scene with its data."""
+    import bpy
+
+    bpy.context.window.scene = old
+    for obj in list(scene.collection.objects):
+        data = obj.data
+        bpy.data.objects.remove(obj)
+        if isinstance(data, bpy.types.Mesh):
+            for m in list(data.materials):
+                bpy.data.materials.remove(m)
+            bpy.data.meshes.remove(data)
+        elif data is not None:
+            bpy.data.cameras.remove(data)
+    world = scene.world
+    bpy.data.scenes.remove(scene)
+    if world is not None:
+        bpy.data.worlds.remove(world)
+
+
+def viewport_frames(depsgraph, width: int, height: int, repeat: int, edit=None) -> dict:
+    """Inside a GPU context: viewport-path frames (engine.ViewportSession.draw, the code
+    view_draw runs, with the region's matrices from the scene camera), each finished on the GPU
+    (a 1-texel read of the display texture), then the exposure HUD drawn into an offscreen
+    region. Medians over ``repeat`` warm frames; ``edit``: an object tagged as changed before
+    each frame of the edit series (counts its re-extractions)."""
+    from types import SimpleNamespace
+
+    import gpu
+    from mathutils import Matrix
+
+    from hdribl_addon import scene as bridge
+    from hdribl_addon.engine import ViewportSession, draw_hud
+
+    cam = bridge.render_camera(depsgraph, width, height)
+    region = SimpleNamespace(view_matrix=Matrix(cam.view.tolist()), window_matrix=Matrix(cam.projection.tolist()))
+    session = ViewportSession()
+    clock = [0.0]
+
+    def frame(tag=None):
+        if tag is not None:
+            session.update(SimpleNamespace(updates=[SimpleNamespace(id=tag, is_updated_geometry=True)]))
+        clock[0] += 1.0 / 60.0
+        tex, stats = session.draw(depsgraph, region, width, height, now=clock[0])
+        session.pipeline.post.finish()
+        return stats
+
+    try:
+        first_t = time.perf_counter()
+        frame()  # cold: shaders, probe, mesh upload
+        first_ms = (time.perf_counter() - first_t) * 1e3
+        ms, stats = Ctx(width, height, repeat).time(frame)
+        n0, u0 = session.bridge.extractions, session.pipeline.mesh_uploads
+        edit_ms, _ = Ctx(width, height, repeat).time(lambda: frame(edit)) if edit is not None else (None, None)
+        edits = (session.bridge.extractions - n0) / (repeat + 1) if edit is not None else None
+        uploads = (session.pipeline.mesh_uploads - u0) / (repeat + 1) if edit is not None else None
+        off = gpu.types.GPUOffScreen(width, height, format="RGBA16F")
+        with off.bind():
+            with gpu.matrix.push_pop(), gpu.matrix.push_pop_projection():
+                gpu.matrix.load_identity()
+                gpu.matrix.load_projection_matrix(Matrix(((2 / width, 0, 0, -1), (0, 2 / height, 0, -1),
+                                                          (0, 0, -1, 0), (0, 0, 0, 1))))
+                hud_ms, _ = Ctx(width, height, repeat).time(
+                    lambda: (draw_hud(stats, width, height), gpu.state.active_framebuffer_get().read_color(0, 0, 1, 1, 4, 0, "FLOAT")))
+        off.free()
+        return dict(ms=ms, first_ms=first_ms, edit_ms=edit_ms, extractions_per_edit=edits,
+                    uploads_per_edit=uploads, hud_ms=hud_ms,
+                    pass_ms={k: round(v, 2) for k, v in stats["pass_ms"].items()},
+                    post_pass_ms={k: round(v, 2) for k, v in stats["post"]["pass_ms"].items()})
+    finally:
+        session.pipeline.release()
