@@ -1,0 +1,121 @@
+"""Redraw the README's look-development pictures:
+
+    docs/gallery.png   the probe gallery's thumbnails of the eight shipped probes (as the World
+                       tab shows them: probes/index.json order, left to right, top to bottom)
+    docs/hud.png       a Rendered-viewport frame (demo scene 'default', probe 'sunset',
+                       automatic exposure) with the exposure HUD drawn over it, as view_draw does
+
+    python scripts/lookdev_pictures.py [--out docs]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+for p in (HERE, ROOT):
+    if p not in sys.path:
+        sys.path.insert(0, p)
+
+import numpy as np  # noqa: E402
+
+
+def _write_png(path: str, rgb: np.ndarray) -> None:
+    """``rgb`` (h, w, 3) sRGB-encoded [0, 1], rows top-first, as an 8-bit PNG."""
+    from hdribl_addon.core.oiio import oiio
+
+    OIIO = oiio()
+    px = np.ascontiguousarray(np.round(np.clip(rgb, 0, 1) * 255).astype(np.uint8))
+    out = OIIO.ImageOutput.create(path)
+    out.open(path, OIIO.ImageSpec(px.shape[1], px.shape[0], 3, OIIO.UINT8))
+    out.write_image(px)
+    out.close()
+
+
+def gallery_sheet(out_dir: str) -> str:
+    from hdribl_addon.core import thumbnail
+    from hdribl_addon.core.probe_io import read_image
+    from hdribl_addon.ui import gallery
+
+    thumbs = [thumbnail.tone_mapped(read_image(p), 128) for _name, p in gallery.shipped_probes()]
+    gap = 4
+    h, w = thumbs[0].shape[:2]
+    sheet = np.full((2 * h + 3 * gap, 4 * w + 5 * gap, 3), 0.16)
+    for i, t in enumerate(thumbs):
+        r, c = divmod(i, 4)
+        y, x = gap + r * (h + gap), gap + c * (w + gap)
+        sheet[y:y + h, x:x + w] = t
+    path = os.path.join(out_dir, "gallery.png")
+    _write_png(path, sheet)
+    return path
+
+
+def _frame_with_hud(depsgraph, w, h):
+    from types import SimpleNamespace
+
+    import gpu
+    from gpu_extras.presets import draw_texture_2d
+    from mathutils import Matrix
+
+    from hdribl_addon import scene as bridge
+    from hdribl_addon.engine import ViewportSession, draw_hud
+
+    cam = bridge.render_camera(depsgraph, w, h)
+    region = SimpleNamespace(view_matrix=Matrix(cam.view.tolist()), window_matrix=Matrix(cam.projection.tolist()))
+    session = ViewportSession()
+    for i in range(3):  # a few frames: the exposure settles (dt = 0 first, then 1/30 s)
+        tex, stats = session.draw(depsgraph, region, w, h, now=i / 30.0)
+    off = gpu.types.GPUOffScreen(w, h, format="RGBA16F")
+    with off.bind():
+        fb = gpu.state.active_framebuffer_get()
+        with gpu.matrix.push_pop(), gpu.matrix.push_pop_projection():
+            gpu.matrix.load_identity()
+            gpu.matrix.load_projection_matrix(Matrix(((2 / w, 0, 0, -1), (0, 2 / h, 0, -1), (0, 0, -1, 0), (0, 0, 0, 1))))
+            draw_texture_2d(tex, (0, 0), w, h)
+            draw_hud(stats, w, h)
+        buf = fb.read_color(0, 0, w, h, 4, 0, "FLOAT")
+    buf.dimensions = w * h * 4
+    px = np.asarray(buf, np.float32).reshape(h, w, 4)[::-1, :, :3].copy()
+    off.free()
+    session.pipeline.release()
+    return px
+
+
+def hud_picture(out_dir: str) -> str:
+    import bpy
+
+    import demo_scenes
+    from hdribl_addon import headless
+    from hdribl_addon.core.thumbnail import srgb_encode
+
+    scene = demo_scenes.build_demo("default", reset_mode="clear")
+    d = bpy.utils.system_resource("DATAFILES", path="studiolights/world")
+    scene.world = demo_scenes.make_world(os.path.join(d, "sunset.exr"), name="hud_world")
+    scene.world.hdribl.cube_size = 256
+    scene.hdribl.show_hud = True
+    w, h = 640, 360
+    px = headless.run_in_gpu_context(_frame_with_hud, bpy.context.evaluated_depsgraph_get(), w, h)
+    path = os.path.join(out_dir, "hud.png")
+    _write_png(path, srgb_encode(px))  # the display texture is linear: Standard view = sRGB curve
+    return path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=os.path.join(ROOT, "docs"))
+    a = ap.parse_args(argv)
+    import hdribl_addon
+
+    hdribl_addon.register()
+    try:
+        print(gallery_sheet(a.out))
+        print(hud_picture(a.out))
+    finally:
+        hdribl_addon.unregister()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
