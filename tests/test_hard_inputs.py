@@ -269,7 +269,8 @@ def test_missing_world_image_and_panorama_camera_warn(addon, tmp_path):
     assert bridge.scene_warnings(scene) == warn
     labels = []  # the probe panel shows it too (a layout stand-in: headless has no window)
     stub = SimpleNamespace(prop=lambda *a, **k: None, label=lambda **k: labels.append((k.get("text"), k.get("icon"))))
-    stub.column = stub.box = lambda **k: stub
+    stub.column = stub.box = stub.row = lambda **k: stub
+    stub.template_icon_view = stub.operator = lambda *a, **k: None  # the gallery, the file browser
     ui.WORLD_PT_hdribl_probe.draw(SimpleNamespace(layout=stub), SimpleNamespace(scene=scene, world=scene.world))
     assert (warn[0], "ERROR") in labels
     scene.camera.data.type = "PANO"
