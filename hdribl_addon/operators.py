@@ -109,7 +109,6 @@ class HDRIBL_OT_keyframe_exposure(bpy.types.Operator):
         for f in sorted(track):
             s.exposure = track[f]
             s.keyframe_insert("exposure", frame=f)
-        s.exposure = track[scene.frame_current] if scene.frame_current in track else s.exposure
         lo, hi = min(track), max(track)
         self.report({"INFO"}, f"Exposure keyframed at {len(track)} frames ({lo}-{hi}) from {source}, Manual")
         return {"FINISHED"}
