@@ -105,6 +105,7 @@ class PostStats:
     adapted_luminance: float | None = None
     blue_shift: float | None = None  # sigma, the rods' share (Krawczyk et al. 2005)
     adapting: bool = False  # exposure still moving (viewport: keep redrawing)
+    histogram: tuple | None = None  # log2-luminance counts, HUD_BINS bins over HIST_LOG2_MIN..MAX (AUTO + percentiles)
     passes: list = field(default_factory=list)  # passes that ran, in order
     notes: list = field(default_factory=list)  # settings that were NaN and replaced (clamped())
     reduction: str = ""
@@ -215,6 +216,8 @@ class PostChain:
         stats.adapted_luminance = alpha / 2.0 ** _clamp_stops(stops)  # Lw once adapted
         stats.lmin, stats.lmax, stats.lw = st.lmin, st.lmax, st.log_avg
         stats.valid_fraction = st.valid / max(st.valid + st.invalid, 1)
+        if hist is not None:
+            stats.histogram = core_luminance.coarse_histogram(hist)
         return stats.exposure, st.log_avg
 
     def _bloom(self, clock: PassClock, hdr_tex, s: PostSettings, exposure: float, lw_ref: float,
