@@ -14,7 +14,7 @@ import pytest
 class Layout:
     def __init__(self, log):
         self.log = log
-        self.use_property_split = self.use_property_decorate = self.active = False
+        self.use_property_split = self.use_property_decorate = self.active = self.alert = False
 
     def prop(self, owner, name, **kw):
         assert hasattr(owner, name), f"{type(owner).__name__} has no property {name!r}"
@@ -30,6 +30,19 @@ class Layout:
     def template_ID(self, owner, name, **kw):
         assert name in owner.bl_rna.properties, name
         self.log.append("template:" + name)
+
+    def template_icon_view(self, owner, name, **kw):
+        prop = owner.bl_rna.properties[name]
+        assert prop.type == "ENUM", name
+        getattr(owner, name)  # the enum's get() and items() run, as Blender's draw runs them
+        self.log.append("icons:" + name)
+
+    def operator(self, idname, **kw):
+        module, name = idname.split(".")
+        assert hasattr(getattr(bpy.ops, module), name), idname
+        assert getattr(getattr(bpy.ops, module), name).get_rna_type() is not None, idname
+        self.log.append("op:" + idname)
+        return SimpleNamespace()
 
     row = box = column
 
@@ -84,8 +97,11 @@ def test_panels_draw(rendered, mode):
     scene, _last = rendered
     scene.hdribl.exposure_mode = mode
     scene.hdribl.use_bloom = scene.hdribl.use_vignette = True
+    scene.hdribl.streak_type = "CUSTOM"
     drawn = []
     _draw_all(scene, drawn)
+    assert "streak_threshold" in drawn and "streak_rays" in drawn
+    assert "white_balance_temperature" in drawn and "blue_shift_nits" in drawn and "afterimage_half_life" in drawn
     assert "exposure" in drawn and "tonemap" in drawn and "brdf" in drawn and "ior" in drawn
     assert ("key_base" in drawn) == (mode == "AUTO")
     assert "bloom_threshold" in drawn and "vignette_strength" in drawn
