@@ -17,7 +17,7 @@ import numpy as np
 
 from .core.post_settings import PostSettings
 from .core.scene_data import (
-    NO_MATERIAL, CameraData, FrameData, InstanceData, MaterialData, MeshData, ProbeRequest,
+    NO_MATERIAL, CameraData, FrameData, InstanceData, MaterialData, MeshData, ProbeRequest, TextureRef,
 )
 
 ADDON_DIR = os.path.dirname(os.path.abspath(__file__))
@@ -187,10 +187,47 @@ def _input(node, *names, default=None):
     return default
 
 
+def _uv_source_ok(tex_node) -> bool:
+    """True when an Image Texture node reads the mesh's default UV map: its Vector input is
+    unlinked, or linked from a Texture Coordinate node's UV output or a UV Map node that names
+    no map (a named map, a Mapping node or any other vector is not modelled)."""
+    vec = tex_node.inputs.get("Vector")
+    if vec is None or not vec.is_linked:
+        return True
+    link = vec.links[0]
+    src = link.from_node
+    if src.type == "TEX_COORD":
+        return link.from_socket.name == "UV"
+    return src.type == "UVMAP" and not src.uv_map
+
+
+def _color_texture(shader, *names) -> tuple[TextureRef | None, tuple[str, ...]]:
+    """(the Image Texture feeding the shader's colour input, what was ignored there): the
+    first of ``names`` that exists; a link from anything but an Image Texture's Color output
+    on the default UV map falls back to the input's default value and is named."""
+    sock = next((shader.inputs[n] for n in names if n in shader.inputs), None)
+    if sock is None or not sock.is_linked:
+        return None, ()
+    link = sock.links[0]
+    src = link.from_node
+    what = f"{sock.name} <- {src.bl_label or src.type}"
+    if src.type != "TEX_IMAGE" or link.from_socket.name != "Color":
+        return None, (f"{what} ({link.from_socket.name}): not an Image Texture's colour",)
+    if src.image is None:
+        return None, (f"{what}: no image",)
+    if not _uv_source_ok(src):
+        return None, (f"{what}: only the default UV map is followed",)
+    image = src.image
+    return TextureRef(key=f"{image.name}|{image.session_uid}", image=image), ()
+
+
 def derived_material(mat) -> MaterialData:
     """A plausible BRDF from the material's nodes, for materials whose ``hdribl.brdf`` was
     never set: Principled BSDF metallic -> MIRROR, transmission -> GLASS, coat -> PORCELAIN,
-    else DIFFUSE with its base colour; Glossy/Glass/Diffuse BSDF nodes map directly."""
+    else DIFFUSE with its base colour; Glossy/Glass/Diffuse BSDF nodes map directly. An Image
+    Texture on the default UV map feeding the base colour (Principled) or colour (the others)
+    replaces the colour (``color_texture``); any other link to it is ignored and named
+    (``ignored``)."""
     nodes = list(mat.node_tree.nodes) if mat.node_tree is not None else []
     output = next((n for n in nodes if n.type == "OUTPUT_MATERIAL" and n.is_active_output), None)
     shader = None
@@ -203,17 +240,19 @@ def derived_material(mat) -> MaterialData:
         return MaterialData(brdf="DIFFUSE", color=c)
     color = tuple(_input(shader, "Base Color", "Color", default=(0.8, 0.8, 0.8, 1.0))[:3])
     ior = float(_input(shader, "IOR", default=1.5))
+    tex, ignored = _color_texture(shader, "Base Color", "Color")
+    extra = {"color_texture": tex, "ignored": ignored}
     if shader.type == "BSDF_PRINCIPLED":
         if _input(shader, "Metallic", default=0.0) >= 0.5:
-            return MaterialData("MIRROR", color, ior)
+            return MaterialData("MIRROR", color, ior, **extra)
         if _input(shader, "Transmission Weight", "Transmission", default=0.0) >= 0.5:
-            return MaterialData("GLASS", color, ior)
+            return MaterialData("GLASS", color, ior, **extra)
         if _input(shader, "Coat Weight", default=0.0) >= 0.5:
-            return MaterialData("PORCELAIN", color, float(_input(shader, "Coat IOR", default=1.5)))
-        return MaterialData("DIFFUSE", color, ior)
+            return MaterialData("PORCELAIN", color, float(_input(shader, "Coat IOR", default=1.5)), **extra)
+        return MaterialData("DIFFUSE", color, ior, **extra)
     kind = {"BSDF_GLOSSY": "MIRROR", "BSDF_ANISOTROPIC": "MIRROR", "BSDF_GLASS": "GLASS",
             "BSDF_REFRACTION": "GLASS", "BSDF_DIFFUSE": "DIFFUSE"}.get(shader.type, "DIFFUSE")
-    return MaterialData(kind, color, ior)
+    return MaterialData(kind, color, ior, **extra)
 
 
 def material_data(mat) -> MaterialData:
@@ -254,7 +293,21 @@ def mesh_arrays(mesh, key: str, version: int) -> MeshData:
     slots, counts = np.unique(mat_idx[order], return_counts=True)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]) * 3
     ranges = tuple((int(s), int(a), int(c) * 3) for s, a, c in zip(slots, starts, counts))
-    return MeshData(key, version, np.ascontiguousarray(pos), np.ascontiguousarray(nor), ranges)
+    return MeshData(key, version, np.ascontiguousarray(pos), np.ascontiguousarray(nor), ranges,
+                    uvs=_corner_uvs(mesh, loops[corner]))
+
+
+def _corner_uvs(mesh, corner_loops: np.ndarray) -> np.ndarray | None:
+    """(n, 2) float32 UVs of the given loops from the mesh's default UV map: the one marked
+    active for rendering (what Cycles' Image Texture reads with no Vector input), else the
+    active one; None for a mesh without UV maps."""
+    layers = mesh.uv_layers
+    if len(layers) == 0:
+        return None
+    layer = next((l for l in layers if l.active_render), None) or layers.active or layers[0]
+    uv = np.empty(len(mesh.loops) * 2, np.float32)
+    layer.data.foreach_get("uv", uv)
+    return np.ascontiguousarray(uv.reshape(-1, 2)[corner_loops])
 
 
 def _geometry_key(obj) -> str:

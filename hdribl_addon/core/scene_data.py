@@ -13,6 +13,17 @@ from .post_settings import PostSettings
 
 
 @dataclass(frozen=True)
+class TextureRef:
+    """An image that a material samples on its mesh's UV map. ``key`` names the image:
+    materials that use one image share one GPU texture. ``image`` is an opaque handle the GPU
+    side uploads (a ``bpy.types.Image``, for ``gpu.texture.from_image``, which gives the
+    scene-linear colour whatever the image's colour space); it is not part of the key."""
+
+    key: str
+    image: object = field(default=None, compare=False, hash=False, repr=False)
+
+
+@dataclass(frozen=True)
 class MaterialData:
     """One material slot as the engine shades it (``material.hdribl``)."""
 
@@ -20,6 +31,11 @@ class MaterialData:
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     ior: float = 1.5
     use_exact_fresnel: bool = False  # GLASS / PORCELAIN: dielectric equations, not Schlick
+    # an Image Texture on the UV map replacing ``color`` (None: the plain colour, and the shader
+    # variant compiles no texture code)
+    color_texture: TextureRef | None = None
+    # what the material translator could not follow (scene.py derived_material), one phrase each
+    ignored: tuple[str, ...] = field(default=(), compare=False)
 
 
 # The one rule for "no material" (an empty slot, an object without slots, a slot index past the
@@ -30,7 +46,7 @@ NO_MATERIAL = MaterialData(brdf="DIFFUSE", color=(0.8, 0.8, 0.8))
 @dataclass
 class MeshData:
     """Triangle soup of one evaluated mesh, one vertex per triangle corner (so flat, smooth
-    and custom split normals are all exact). ``ranges`` lists (slot, first vertex, count),
+    and custom split normals, and UV seams, are all exact). ``ranges`` lists (slot, first vertex, count),
     one per material slot used. ``key`` names the geometry (instances share it) and
     ``version`` changes whenever the geometry does."""
 
@@ -39,6 +55,7 @@ class MeshData:
     positions: np.ndarray  # (n, 3) float32, object space
     normals: np.ndarray  # (n, 3) float32, object space
     ranges: tuple[tuple[int, int, int], ...]
+    uvs: np.ndarray | None = None  # (n, 2) float32, the default (active render) UV map; None: none
 
 
 @dataclass

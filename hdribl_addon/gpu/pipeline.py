@@ -41,25 +41,31 @@ NEEDS_IRRADIANCE = ("DIFFUSE", "PORCELAIN")
 
 def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpec:
     """Shader variant for one BRDF: only the code a material needs is compiled (the diffuse
-    BRDFs add the probe's irradiance, see NEEDS_IRRADIANCE), and it declares exactly the push
-    constants that its code reads (shaders/brdf.glsl, mesh_frag.glsl): a holdout reads only
-    ``viewproj``, the Fresnel BRDFs add ``params`` (ior, exact Fresnel)."""
+    BRDFs add the probe's irradiance, see NEEDS_IRRADIANCE; a colour texture adds the UV
+    attribute, its varying and the ``color_tex`` sampler, TEX_COLOR), and it declares exactly
+    the push constants that its code reads (shaders/brdf.glsl, mesh_frag.glsl): a holdout
+    reads only ``viewproj``, a textured one no ``color``, the Fresnel BRDFs add ``params``
+    (ior, exact Fresnel)."""
     irr = material.brdf in NEEDS_IRRADIANCE
+    tex = material.color_texture is not None and material.brdf != "HOLDOUT"
     push = (("MAT4", "viewproj"),)
     if material.brdf != "HOLDOUT":
-        push += (("VEC4", "cam_pos"), ("VEC4", "color"))
+        push += (("VEC4", "cam_pos"),) + (() if tex else (("VEC4", "color"),))
     if material.brdf in ("GLASS", "PORCELAIN"):
         push += (("VEC4", "params"),)
+    samplers = probe_gpu.PROBE_SAMPLERS + (probe_gpu.IRRADIANCE_SAMPLERS if irr else ())
+    if tex:
+        samplers += ((len(samplers), "FLOAT_2D", "color_tex"),)
     return sl.ShaderSpec(
         name="hdribl_mesh",
         sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())
         + ("brdf.glsl", "mesh_frag.glsl"),
         vertex=("mesh_vert.glsl",),
-        vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor")),
-        varyings=(("VEC3", "world_pos"), ("VEC3", "world_nor")),
-        samplers=probe_gpu.PROBE_SAMPLERS + (probe_gpu.IRRADIANCE_SAMPLERS if irr else ()),
+        vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor")) + (((2, "VEC2", "uv"),) if tex else ()),
+        varyings=(("VEC3", "world_pos"), ("VEC3", "world_nor")) + ((("VEC2", "tex_uv"),) if tex else ()),
+        samplers=samplers,
         push=push,
-        defines=((f"BRDF_{material.brdf}", 1),) + tuple(probe_defines),
+        defines=((f"BRDF_{material.brdf}", 1),) + ((("TEX_COLOR", 1),) if tex else ()) + tuple(probe_defines),
         typedef=OBJECT_BLOCK,
         uniform_bufs=((0, "ObjectBlock", "obj"),),
     )
@@ -133,6 +139,9 @@ class _MeshBatches:
         fmt = gpu.types.GPUVertFormat()
         fmt.attr_add(id="pos", comp_type="F32", len=3, fetch_mode="FLOAT")
         fmt.attr_add(id="nor", comp_type="F32", len=3, fetch_mode="FLOAT")
+        self.has_uvs = mesh.uvs is not None
+        if self.has_uvs:  # a shader that does not read it ignores the attribute
+            fmt.attr_add(id="uv", comp_type="F32", len=2, fetch_mode="FLOAT")
         self.version = mesh.version
         self.ranges = []
         for slot, first, count in mesh.ranges:
@@ -141,6 +150,8 @@ class _MeshBatches:
             vbo = gpu.types.GPUVertBuf(fmt, count)
             vbo.attr_fill("pos", np.ascontiguousarray(mesh.positions[first:first + count], np.float32))
             vbo.attr_fill("nor", np.ascontiguousarray(mesh.normals[first:first + count], np.float32))
+            if self.has_uvs:
+                vbo.attr_fill("uv", np.ascontiguousarray(mesh.uvs[first:first + count], np.float32))
             self.ranges.append((slot, gpu.types.GPUBatch(type="TRIS", buf=vbo)))
 
 
@@ -259,13 +270,34 @@ class Pipeline:
 
     def _draw_list(self, frame: FrameData, blocks: dict) -> list:
         """(instance, batch, material) of every draw of the scene pass, in order: each
-        material range of each instance that has a mesh and an ObjectBlock."""
+        material range of each instance that has a mesh and an ObjectBlock. A textured
+        material on a mesh without UV map draws its plain colour."""
         draws = []
         for inst in frame.instances:
             batches = self._meshes.get(inst.mesh_key)
             if batches is not None and id(inst) in blocks:
-                draws += [(inst, batch, material_of(inst, slot)) for slot, batch in batches.ranges]
+                for slot, batch in batches.ranges:
+                    mat = material_of(inst, slot)
+                    if mat.color_texture is not None and not batches.has_uvs:
+                        mat = replace(mat, color_texture=None)
+                    draws.append((inst, batch, mat))
         return draws
+
+    @staticmethod
+    def _image_textures(draws: list) -> dict:
+        """The GPU texture of every image the draws sample, by TextureRef key: one per image,
+        however many materials use it. ``gpu.texture.from_image`` returns Blender's own
+        texture of the image (mipmapped, trilinear, repeat; cached by Blender and rebuilt when
+        the image changes), holding scene-linear colour: sRGB 8-bit images decode in the
+        sampler (SRGB8_A8), Non-Color ones are read as stored, float images are linear."""
+        import gpu
+
+        out = {}
+        for _inst, _batch, mat in draws:
+            ref = mat.color_texture
+            if ref is not None and ref.key not in out:
+                out[ref.key] = gpu.texture.from_image(ref.image)
+        return out
 
     # --- passes ---------------------------------------------------------------------------
     def _scene_pass(self, frame: FrameData, draws: list, blocks: dict, probe_defines: tuple,
@@ -289,6 +321,7 @@ class Pipeline:
         basis[:3, :3] = cam.ray_basis()
         background = {"ray_basis": basis, "bg_alpha": 0.0 if frame.transparent_background else 1.0}
         bg, *shaders = [sl.shader(spec) for spec in [bg_spec] + specs]  # compiled once per process
+        images = self._image_textures(draws)
 
         with fb.bind():
             fb.clear(depth=1.0)  # no colour clear: the background pass writes every pixel
@@ -304,8 +337,10 @@ class Pipeline:
                 sh.bind()
                 sh.uniform_block("obj", blocks[id(inst)])
                 # the variant's samplers, then exactly the push constants it declares (and reads)
-                sl.bind_inputs(sh, samplers[mat.brdf in NEEDS_IRRADIANCE],
-                               {name: values[name] for _typ, name in spec.push})
+                textures = samplers[mat.brdf in NEEDS_IRRADIANCE]
+                if any(name == "color_tex" for _slot, _typ, name in spec.samplers):
+                    textures = {**textures, "color_tex": images[mat.color_texture.key]}
+                sl.bind_inputs(sh, textures, {name: values[name] for _typ, name in spec.push})
                 batch.draw(sh)
             gpu.state.depth_test_set("NONE")
             gpu.state.depth_mask_set(False)

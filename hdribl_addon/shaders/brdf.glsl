@@ -2,9 +2,10 @@
  * One is compiled per shader variant via the BRDF_* define (gpu/pipeline.py mesh_spec).
  * fp64 reference of every function here: core/brdf.py and core/fresnel.py.
  *
- * Inputs: color.rgb = material colour; params.x = ior; params.y > 0.5 = exact Fresnel
+ * Inputs: albedo = material colour (color.rgb, or its texture: mesh_frag.glsl);
+ * params.x = ior; params.y > 0.5 = exact Fresnel
  * (dielectric equations) instead of Schlick's approximation.
- * shade(v, n, inside): v = unit eye -> surface direction, n = unit shading normal on the eye's
+ * shade(v, n, inside, albedo): v = unit eye -> surface direction, n = unit shading normal on the eye's
  * side, inside = the eye sees the surface from inside the mesh (a back face of a closed
  * mesh: light goes from the medium, n1 = ior, out to air, n2 = 1).
  * probe_radiance(d) (probe_sample.glsl) is the radiance arriving from direction d;
@@ -54,12 +55,12 @@ float fresnel_term(float cos_i, float n1, float n2)
 }
 #endif /* the Fresnel BRDFs: only their variants declare params (gpu/pipeline.py mesh_spec) */
 
-vec3 shade(vec3 v, vec3 n, bool inside)
+vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
 {
   float cos_i = clamp(-dot(n, v), 0.0, 1.0);
 #if defined(BRDF_MIRROR)
   /* Perfect mirror: the probe in the reflection direction r = v - 2 (n.v) n, tinted. */
-  return color.rgb * probe_radiance(reflect(v, n));
+  return albedo * probe_radiance(reflect(v, n));
 #elif defined(BRDF_GLASS)
   /* Report sec. 2.2: refraction and reflection both looked up in the probe and mixed by
    * Fresnel's term, L = F L(r) + (1 - F) color L(t). Single interface: t = refract(v, n,
@@ -76,17 +77,17 @@ vec3 shade(vec3 v, vec3 n, bool inside)
   }
   float f = fresnel_term(cos_i, n1, n2);
   vec3 t = refract(v, n, eta);
-  return f * lr + (1.0 - f) * color.rgb * probe_radiance(t);
+  return f * lr + (1.0 - f) * albedo * probe_radiance(t);
 #elif defined(BRDF_DIFFUSE)
   /* Lambert: albedo E(n) / pi; the report indexes its irradiance (diffuse convolution) map
    * with the normal. */
-  return color.rgb * probe_irradiance(n) * (1.0 / M_PI);
+  return albedo * probe_irradiance(n) * (1.0 / M_PI);
 #elif defined(BRDF_PORCELAIN)
   /* Report sec. 2.2: a diffuse base plus a Fresnel-weighted mirror reflection (air -> ior,
    * F0 = ((ior - 1) / (ior + 1))^2). The base is weighted by the coat's transmittance 1 - F
    * so that no more energy leaves than arrives (core/brdf.py porcelain). */
   float f = fresnel_term(cos_i, 1.0, params.x);
-  vec3 base = color.rgb * probe_irradiance(n) * (1.0 / M_PI);
+  vec3 base = albedo * probe_irradiance(n) * (1.0 / M_PI);
   return (1.0 - f) * base + f * probe_radiance(reflect(v, n));
 #else
   return vec3(0.0);

@@ -7,7 +7,10 @@
  * transform. Seen from inside (a back face: camera inside a closed mesh, or the far wall of
  * an open or concave one) the shading normal is flipped towards the eye and glass treats the
  * interface as medium -> air. A smooth shading normal that faces slightly away from the eye
- * near the silhouette is kept as is (the BRDFs clamp cos(theta) to [0, 1]). */
+ * near the silhouette is kept as is (the BRDFs clamp cos(theta) to [0, 1]).
+ *
+ * Albedo: the material's colour, or (TEX_COLOR) its Image Texture at the UV, which Blender's
+ * image texture already holds in scene-linear values (sRGB images decoded by the sampler). */
 void main()
 {
 #ifdef BRDF_HOLDOUT
@@ -25,6 +28,11 @@ void main()
   if (inside) {
     n = -n;
   }
-  out_color = vec4(shade(v, n, inside), 1.0);
+#ifdef TEX_COLOR
+  vec3 albedo = texture(color_tex, tex_uv).rgb;
+#else
+  vec3 albedo = color.rgb;
+#endif
+  out_color = vec4(shade(v, n, inside, albedo), 1.0);
 #endif
 }

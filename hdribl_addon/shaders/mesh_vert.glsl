@@ -5,4 +5,7 @@ void main()
   world_pos = wp.xyz;
   world_nor = mat3(obj.normal_matrix) * nor;
   gl_Position = viewproj * wp;
+#ifdef TEX_COLOR
+  tex_uv = uv; /* the mesh's default UV map (gpu/pipeline.py mesh_spec) */
+#endif
 }
