@@ -69,6 +69,7 @@ BRDFS = (
     ("GLASS", "Glass", "Refraction and reflection mixed by Fresnel's term"),
     ("DIFFUSE", "Diffuse", "Lambertian: colour times irradiance over pi"),
     ("PORCELAIN", "Porcelain", "Diffuse base under a Fresnel-weighted mirror coat"),
+    ("GLOSSY", "Glossy", "GGX microfacet reflection with roughness (split-sum image-based lighting) over a diffuse base, or a metal"),
 )
 
 
@@ -348,6 +349,22 @@ class HDRIBL_MaterialSettings(bpy.types.PropertyGroup):
         name="Exact Fresnel",
         description="Use the exact dielectric Fresnel equations instead of Schlick's approximation (glass and porcelain; differs mostly at grazing angles)",
         default=False,
+        update=_tag_redraw,
+    )
+    roughness: FloatProperty(
+        name="Roughness",
+        description="GGX roughness of the glossy reflection (0 is a mirror, 1 fully rough)",
+        default=0.5,
+        min=0.0,
+        max=1.0,
+        update=_tag_redraw,
+    )
+    metallic: FloatProperty(
+        name="Metallic",
+        description="Blend from a dielectric (specular layer from the IOR over a diffuse base) to a metal tinted by the colour",
+        default=0.0,
+        min=0.0,
+        max=1.0,
         update=_tag_redraw,
     )
 

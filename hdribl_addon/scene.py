@@ -223,8 +223,10 @@ def _color_texture(shader, *names) -> tuple[TextureRef | None, tuple[str, ...]]:
 
 def derived_material(mat) -> MaterialData:
     """A plausible BRDF from the material's nodes, for materials whose ``hdribl.brdf`` was
-    never set: Principled BSDF metallic -> MIRROR, transmission -> GLASS, coat -> PORCELAIN,
-    else DIFFUSE with its base colour; Glossy/Glass/Diffuse BSDF nodes map directly. An Image
+    never set: Principled BSDF metallic at roughness 0 -> MIRROR, transmission -> GLASS, coat ->
+    PORCELAIN, else GLOSSY (its roughness, metallic, Specular IOR Level and IOR: a GGX layer
+    over the diffuse base colour, or a metal), DIFFUSE when it has neither metallic nor a
+    specular level; Glossy/Glass/Diffuse BSDF nodes map directly. An Image
     Texture on the default UV map feeding the base colour (Principled) or colour (the others)
     replaces the colour (``color_texture``); any other link to it is ignored and named
     (``ignored``)."""
@@ -243,13 +245,19 @@ def derived_material(mat) -> MaterialData:
     tex, ignored = _color_texture(shader, "Base Color", "Color")
     extra = {"color_texture": tex, "ignored": ignored}
     if shader.type == "BSDF_PRINCIPLED":
-        if _input(shader, "Metallic", default=0.0) >= 0.5:
+        rough = min(max(float(_input(shader, "Roughness", default=0.5)), 0.0), 1.0)
+        metal = min(max(float(_input(shader, "Metallic", default=0.0)), 0.0), 1.0)
+        spec = max(float(_input(shader, "Specular IOR Level", default=0.5)), 0.0)
+        if metal >= 0.5 and rough == 0.0:
             return MaterialData("MIRROR", color, ior, **extra)
         if _input(shader, "Transmission Weight", "Transmission", default=0.0) >= 0.5:
             return MaterialData("GLASS", color, ior, **extra)
         if _input(shader, "Coat Weight", default=0.0) >= 0.5:
             return MaterialData("PORCELAIN", color, float(_input(shader, "Coat IOR", default=1.5)), **extra)
-        return MaterialData("DIFFUSE", color, ior, **extra)
+        if metal == 0.0 and spec == 0.0:
+            return MaterialData("DIFFUSE", color, ior, **extra)
+        # a GGX specular layer (split sum, core/ggx.py) over the diffuse base, or a metal
+        return MaterialData("GLOSSY", color, ior, roughness=rough, metallic=metal, specular=spec, **extra)
     kind = {"BSDF_GLOSSY": "MIRROR", "BSDF_ANISOTROPIC": "MIRROR", "BSDF_GLASS": "GLASS",
             "BSDF_REFRACTION": "GLASS", "BSDF_DIFFUSE": "DIFFUSE"}.get(shader.type, "DIFFUSE")
     return MaterialData(kind, color, ior, **extra)
@@ -264,7 +272,8 @@ def material_data(mat) -> MaterialData:
     if not m.is_property_set("brdf"):
         return derived_material(mat)
     return MaterialData(brdf=m.brdf, color=tuple(float(x) for x in m.color), ior=float(m.ior),
-                        use_exact_fresnel=bool(m.use_exact_fresnel))
+                        use_exact_fresnel=bool(m.use_exact_fresnel), roughness=float(m.roughness),
+                        metallic=float(m.metallic))
 
 
 # --- geometry --------------------------------------------------------------------------------

@@ -27,10 +27,15 @@ class TextureRef:
 class MaterialData:
     """One material slot as the engine shades it (``material.hdribl``)."""
 
-    brdf: str = "MIRROR"  # MIRROR | GLASS | DIFFUSE | PORCELAIN | HOLDOUT (objects set as holdout)
+    brdf: str = "MIRROR"  # MIRROR | GLASS | DIFFUSE | PORCELAIN | GLOSSY | HOLDOUT (objects set as holdout)
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     ior: float = 1.5
     use_exact_fresnel: bool = False  # GLASS / PORCELAIN: dielectric equations, not Schlick
+    # GLOSSY (core/ggx.py): GGX roughness (alpha = roughness^2), metallic blend, and the
+    # dielectric layer's Specular IOR Level (0.5: F0 from ior; 0: no specular layer)
+    roughness: float = 0.5
+    metallic: float = 0.0
+    specular: float = 0.5
     # an Image Texture on the UV map replacing ``color`` (None: the plain colour, and the shader
     # variant compiles no texture code)
     color_texture: TextureRef | None = None

@@ -6,7 +6,8 @@ when a mesh's version changes), render targets (rebuilt only when the size chang
 
 The passes of one frame (:meth:`Pipeline.render`, read it top to bottom):
     meshes     upload changed meshes and the instances' matrices; the draw list
-    probe      radiance cube; irradiance only when a drawn BRDF reads it (NEEDS_IRRADIANCE)
+    probe      radiance cube; irradiance / GGX levels only when a drawn BRDF reads them
+               (NEEDS_IRRADIANCE, NEEDS_GLOSSY)
     scene      background from the cube, then meshes with depth             -> HDR (RGBA32F)
     post       exposure / bloom / vignette / tone mapping (gpu/post.py)     -> display (RGBA32F)
     readback   the HDR and display images, each only when asked for
@@ -36,7 +37,10 @@ OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n
 
 # BRDFs whose shader calls probe_irradiance(n) (shaders/brdf.glsl): the probe builds its
 # irradiance only when one of them is visible.
-NEEDS_IRRADIANCE = ("DIFFUSE", "PORCELAIN")
+NEEDS_IRRADIANCE = ("DIFFUSE", "PORCELAIN", "GLOSSY")
+# BRDFs whose shader reads the GGX split sum (shaders/ggx.glsl): the probe builds its
+# prefiltered levels only when one of them is visible.
+NEEDS_GLOSSY = ("GLOSSY",)
 
 
 def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpec:
@@ -47,25 +51,28 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpe
     reads only ``viewproj``, a textured one no ``color``, the Fresnel BRDFs add ``params``
     (ior, exact Fresnel)."""
     irr = material.brdf in NEEDS_IRRADIANCE
+    glossy = material.brdf in NEEDS_GLOSSY
     tex = material.color_texture is not None and material.brdf != "HOLDOUT"
     push = (("MAT4", "viewproj"),)
     if material.brdf != "HOLDOUT":
         push += (("VEC4", "cam_pos"),) + (() if tex else (("VEC4", "color"),))
-    if material.brdf in ("GLASS", "PORCELAIN"):
+    if material.brdf in ("GLASS", "PORCELAIN", "GLOSSY"):
         push += (("VEC4", "params"),)
     samplers = probe_gpu.PROBE_SAMPLERS + (probe_gpu.IRRADIANCE_SAMPLERS if irr else ())
+    samplers += probe_gpu.GLOSSY_SAMPLERS if glossy else ()
     if tex:
         samplers += ((len(samplers), "FLOAT_2D", "color_tex"),)
     return sl.ShaderSpec(
         name="hdribl_mesh",
         sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())
-        + ("brdf.glsl", "mesh_frag.glsl"),
+        + (("ggx.glsl",) if glossy else ()) + ("brdf.glsl", "mesh_frag.glsl"),
         vertex=("mesh_vert.glsl",),
         vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor")) + (((2, "VEC2", "uv"),) if tex else ()),
         varyings=(("VEC3", "world_pos"), ("VEC3", "world_nor")) + ((("VEC2", "tex_uv"),) if tex else ()),
         samplers=samplers,
         push=push,
-        defines=((f"BRDF_{material.brdf}", 1),) + ((("TEX_COLOR", 1),) if tex else ()) + tuple(probe_defines),
+        defines=((f"BRDF_{material.brdf}", 1),) + ((("TEX_COLOR", 1),) if tex else ())
+        + (probe_gpu.GLOSSY_DEFINES if glossy else ()) + tuple(probe_defines),
         typedef=OBJECT_BLOCK,
         uniform_bufs=((0, "ObjectBlock", "obj"),),
     )
@@ -332,12 +339,15 @@ class Pipeline:
             gpu.state.depth_mask_set(True)
             gpu.state.face_culling_set("NONE")
             for (inst, batch, mat), spec, sh in zip(draws, specs, shaders):
-                values = {"viewproj": vp, "cam_pos": cam_pos, "color": list(mat.color) + [1.0],
-                          "params": [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0]}
+                params = ([float(mat.ior), float(mat.specular), float(mat.roughness), float(mat.metallic)]
+                          if mat.brdf == "GLOSSY" else [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0])
+                values = {"viewproj": vp, "cam_pos": cam_pos, "color": list(mat.color) + [1.0], "params": params}
                 sh.bind()
                 sh.uniform_block("obj", blocks[id(inst)])
                 # the variant's samplers, then exactly the push constants it declares (and reads)
                 textures = samplers[mat.brdf in NEEDS_IRRADIANCE]
+                if mat.brdf in NEEDS_GLOSSY:
+                    textures = {**textures, **samplers["glossy"]}
                 if any(name == "color_tex" for _slot, _typ, name in spec.samplers):
                     textures = {**textures, "color_tex": images[mat.color_texture.key]}
                 sl.bind_inputs(sh, textures, {name: values[name] for _typ, name in spec.push})
@@ -357,11 +367,15 @@ class Pipeline:
             blocks = self._object_blocks(frame)
             draws = self._draw_list(frame, blocks)
         needs_irradiance = any(mat.brdf in NEEDS_IRRADIANCE for _inst, _batch, mat in draws)
-        with clock("probe"):  # the radiance cube; the irradiance only if a visible BRDF reads it
+        needs_glossy = any(mat.brdf in NEEDS_GLOSSY for _inst, _batch, mat in draws)
+        with clock("probe"):  # the radiance cube; irradiance / GGX levels only if a visible BRDF reads them
             probe = self.probes.get(frame.probe)
             if needs_irradiance:
                 probe.ensure_irradiance(frame.probe.irradiance)
-            samplers = {False: probe.samplers(), True: probe.samplers(True) if needs_irradiance else None}
+            if needs_glossy:
+                probe.ensure_glossy(mat.roughness for _inst, _batch, mat in draws if mat.brdf in NEEDS_GLOSSY)
+            samplers = {False: probe.samplers(), True: probe.samplers(True) if needs_irradiance else None,
+                        "glossy": probe.glossy_samplers() if needs_glossy else None}
         with clock("scene"):  # background, then meshes with depth -> HDR (RGBA32F)
             hdr, fb = self._targets(w, h)
             self._scene_pass(frame, draws, blocks, probe.defines, samplers, fb, w, h)

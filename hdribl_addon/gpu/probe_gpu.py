@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from ..core import ggx
 from ..core import irradiance as core_irr
 from ..core import probe_io, probe_store, rgbe
 from ..core.scene_data import ProbeRequest
@@ -37,6 +38,14 @@ PROBE_SOURCES = ("cube_common.glsl", "rgbe.glsl", "probe_sample.glsl")
 # ... and what one that calls probe_irradiance(n) adds (sources go after PROBE_SOURCES).
 IRRADIANCE_SAMPLERS = ((1, "FLOAT_2D", "irr"),)
 IRRADIANCE_SOURCES = ("probe_irradiance.glsl",)
+# ... and what one that reads the GGX split sum adds (brdf.glsl GLOSSY): the prefiltered
+# levels (core/ggx.py prefilter_atlas) and the DFG table; slots after the irradiance's.
+GLOSSY_SAMPLERS = ((2, "FLOAT_2D", "pref"), (3, "FLOAT_2D", "dfg"))
+# the level layout, as GLSL constants (brdf.glsl ggx_level)
+GLOSSY_DEFINES = (("GGX_LEVELS", len(ggx.ROUGHNESS_LEVELS)),
+                  ("GGX_SIZES", "int[{0}]({1})".format(len(ggx.LEVEL_SIZES) - 1, ", ".join(str(n) for n in ggx.LEVEL_SIZES[1:]))),
+                  ("GGX_ROUGHNESS", "float[{0}]({1})".format(len(ggx.ROUGHNESS_LEVELS), ", ".join(repr(float(r)) for r in ggx.ROUGHNESS_LEVELS))))
+_DFG: list = []  # the DFG table's texture, one per process (it does not depend on the probe)
 
 _STORAGE_DEFINES = {
     "RGBE8": (("PROBE_RGBE8", 1),),
@@ -113,6 +122,11 @@ class GPUProbe:
         # (computed once, on demand; info shows it once it exists)
         self.irradiance_error = None
         self._irr_by_method: dict = {}
+        self.pref = None  # GGX prefiltered levels (ensure_glossy), built only when asked for
+        self._pref_atlas = None  # their fp64 atlas (core/ggx.py prefilter_atlas)
+        self._pref_chain = None
+        self.glossy_levels: set = set()
+        self.glossy_ms = 0.0
 
     # --- irradiance -----------------------------------------------------------------------
     def ensure_irradiance(self, method: str | None = None):
@@ -140,7 +154,36 @@ class GPUProbe:
         self.irradiance_method = method
         return self.irr
 
+    # --- glossy ---------------------------------------------------------------------------
+    def ensure_glossy(self, roughness=()):
+        """Build the GGX prefiltered radiance levels that these roughnesses read (core/ggx.py
+        levels_for: the two around each; importance sampled in fp64 on the CPU from the
+        latlong, rotated like the cube), once per level, and the DFG table (once per process);
+        cheap when already built."""
+        need = set(ggx.levels_for(roughness)) - self.glossy_levels
+        if need or self.pref is None:
+            t0 = time.perf_counter()
+            if self._pref_chain is None:
+                self._pref_chain = ggx.latlong_chain(self.image.pixels)
+            levels = ggx.prefilter_levels(self.image.pixels, float(self.request.rotation), sorted(need),
+                                          chain=self._pref_chain)
+            self._pref_atlas = ggx.prefilter_atlas(levels, self._pref_atlas)
+            self.pref = _upload_rgba32f(self._pref_atlas.astype(np.float32))
+            self.glossy_levels |= need
+            self.glossy_ms += (time.perf_counter() - t0) * 1e3
+        if not _DFG:
+            table = ggx.dfg_table()
+            _DFG.append(_upload_rgba32f(np.concatenate([table, np.zeros(table.shape[:2] + (1,))], -1)
+                                        .astype(np.float32)))
+        return self.pref
+
     # --- shaders --------------------------------------------------------------------------
+    def glossy_samplers(self) -> dict:
+        """The textures of GLOSSY_SAMPLERS (after :meth:`ensure_glossy`)."""
+        if self.pref is None or not _DFG:
+            raise RuntimeError("probe glossy levels not built: call ensure_glossy() first")
+        return {"pref": self.pref, "dfg": _DFG[0]}
+
     def samplers(self, irradiance: bool = False) -> dict:
         """The textures of a shader built with PROBE_SAMPLERS, by sampler name, and with
         ``irradiance`` (a shader that also has IRRADIANCE_SAMPLERS: its caller built the spec,
@@ -159,6 +202,8 @@ class GPUProbe:
         irr = 0
         for tex, _data, _ms, _estimate in self._irr_by_method.values():
             irr += tex.width * tex.height * 16
+        if self.pref is not None:
+            irr += self.pref.width * self.pref.height * 16
         return rgbe.cube_bytes(n, self.storage) + irr
 
     @property
@@ -226,8 +271,9 @@ class ProbeCache:
         return hit
 
     def clear(self) -> None:
-        """Drop every built probe (their GPU textures); pipeline.release_all."""
+        """Drop every built probe (their GPU textures) and the DFG table; pipeline.release_all."""
         self._items.clear()
+        _DFG.clear()
 
 
 def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_filter: bool = False) -> np.ndarray:

@@ -1,4 +1,5 @@
-/* BRDFs of the report (Jorge & Frishert 2007, section 2.2): mirror, glass, diffuse, porcelain.
+/* BRDFs of the report (Jorge & Frishert 2007, section 2.2): mirror, glass, diffuse, porcelain;
+ * and GLOSSY (GGX split sum, beyond the report).
  * One is compiled per shader variant via the BRDF_* define (gpu/pipeline.py mesh_spec).
  * fp64 reference of every function here: core/brdf.py and core/fresnel.py.
  *
@@ -78,6 +79,22 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
   float f = fresnel_term(cos_i, n1, n2);
   vec3 t = refract(v, n, eta);
   return f * lr + (1.0 - f) * albedo * probe_radiance(t);
+#elif defined(BRDF_GLOSSY)
+  /* Split-sum GGX (Karis 2013; ggx.glsl, core/ggx.py): a specular layer of roughness
+   * params.z over a Lambert base, blended to a metal (F0 = albedo, no base) by metallic
+   * params.w. Dielectric F0 = ((ior - 1) / (ior + 1))^2 * 2 * specular (params.x = ior,
+   * params.y = Principled's Specular IOR Level, 0.5 = F0 of the IOR). The base is weighted
+   * by 1 - the dielectric layer's albedo, so no more energy leaves than arrives (Cycles'
+   * Principled layers the same way). core/ggx.py glossy is the fp64 statement. */
+  float rough = clamp(params.z, 0.0, 1.0);
+  float metal = clamp(params.w, 0.0, 1.0);
+  float fd = (params.x - 1.0) / (params.x + 1.0);
+  fd = fd * fd * 2.0 * params.y;
+  vec2 ab = ggx_dfg(cos_i, rough);
+  vec3 spec_d = ggx_albedo(vec3(fd), ab);
+  vec3 spec = mix(spec_d, ggx_albedo(albedo, ab), metal);
+  vec3 base = (1.0 - metal) * (1.0 - spec_d) * albedo * probe_irradiance(n) * (1.0 / M_PI);
+  return spec * ggx_prefiltered(reflect(v, n), rough) + base;
 #elif defined(BRDF_DIFFUSE)
   /* Lambert: albedo E(n) / pi; the report indexes its irradiance (diffuse convolution) map
    * with the normal. */

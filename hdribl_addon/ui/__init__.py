@@ -187,6 +187,8 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
         layout.prop(m, "color")
         if m.brdf in {"GLASS", "PORCELAIN"}:
             _props(layout, m, ("ior", "use_exact_fresnel"))
+        if m.brdf == "GLOSSY":
+            _props(layout, m, ("roughness", "metallic", "ior"))
 
 
 classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,

@@ -1,0 +1,294 @@
+"""GGX image-based lighting by the split-sum approximation (Karis, "Real Shading in Unreal
+Engine 4", SIGGRAPH 2013 course), fp64: the prefiltered radiance levels, the DFG table and
+their brute-force references. shaders/brdf.glsl (GLOSSY) reads what this module builds.
+
+Microfacet model (Walter et al. 2007; Heitz 2014), α = roughness² (Blender's convention):
+
+    D(h)  = α² / (π ((n·h)² (α² − 1) + 1)²)                         GGX / Trowbridge-Reitz
+    G2    = 1 / (1 + Λ(n·v) + Λ(n·l)),  Λ(c) = (−1 + √(1 + α² (1 − c²) / c²)) / 2
+                                                       (height-correlated Smith, as Cycles)
+    f(l)  = F(v·h) D G2 / (4 (n·v) (n·l))
+
+Split sum: ∫ L(l) f(l) (n·l) dl ≈ [∫ L(l) D(h) G2 dl / ∫ D(h) G2 dl]_{n=v=r}
+                                  × ∫ f(l) (n·l) dl   (the second factor for L = 1).
+
+At n = v (and F = 1) the integrand is L D G2(1, n·l) / 4, so with the weight D G2 the split
+is *exact* at normal incidence. Karis weights by D (n·l) instead; measured on city.exr at
+roughness 0.6 that prefilter is 0.83x the exact one looking along the horizon (a Principled
+metal sphere's centre came out 13.7 % darker than Cycles, median error 10.7 %), at 0.3 0.94x.
+
+* The first factor, the *prefiltered radiance* P(r, α), is computed with n = v = r (Karis'
+  isotropic assumption) for each of ``ROUGHNESS_LEVELS`` by importance sampling GGX with
+  mip-filtered samples (Křivánek & Colbert, GPU Gems 3 ch. 20): sample k has pdf(l) =
+  D(h) (n·h) / (4 (v·h)) = D(h) / 4 (n = v), solid angle Ωs = 1 / (K pdf) and reads the latlong
+  mip level lod = ½ log2(Ωs / Ωp) + bias (Ωp = 4π / (w h), the mean texel of level 0; bias 0,
+  measured below ``ROUGHNESS_LEVELS``). With n = v
+  every texel uses the same K half-vectors in its own frame, so a sample's lod is the same for
+  all texels: one pass over the texels per sample. Level 0 (roughness 0) is the radiance cube
+  itself, so roughness 0 is exactly MIRROR.
+* The second factor with Schlick's F = F0 + (1 − F0)(1 − v·h)⁵ is F0 A + B (F90 = 1):
+      A = ∫ (1 − (1 − v·h)⁵) D G2 / (4 n·v) dl,  B = ∫ (1 − v·h)⁵ D G2 / (4 n·v) dl,
+  tabulated by :func:`dfg_table` over (n·v, roughness) with importance-sampled half-vectors
+  (pdf(h) = D (n·h), so the weight is G2 (v·h) / ((n·h)(n·v))).
+* Multiple scattering (Fdez-Agüera, "A Multiple-Scattering Microfacet Model for Real-Time
+  Image-based Lighting", JCGT 8(1) 2019; Turquin 2019): single scattering loses 1 − E,
+  E = A + B (the white metal's albedo); the lost energy comes back scaled by F0:
+  spec = (F0 A + B) (1 + F0 (1 − E) / E). Cycles' default Principled distribution is
+  multiscatter GGX, whose white metal reflects all the light: the white furnace of
+  :func:`split_sum` with F0 = 1 is 1 exactly.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import cubemap, irradiance
+
+# Prefiltered levels: roughness (Blender's, α = roughness²) and face size. Level 0 is the
+# probe's radiance cube (roughness 0 = MIRROR); between two levels the shader interpolates
+# linearly in roughness. A blend of two lobes is not a lobe: on forest.exr, P(0.3) taken
+# halfway between levels 0.2 and 0.4 is off by 6.8 % median (34 % max) against the exact
+# P(0.3), halfway between 0.25 and 0.35 by 2.0 %; hence steps of 0.1 where lobes change fast.
+# Sizes follow the lobe: at roughness 0.2 (α = 0.04) the reflected lobe's half width at half
+# maximum is ~3°, a 32-texel face has 2.8° texels (bilinear).
+# Sampling, measured on forest.exr against prefilter_reference (30 random directions): 256
+# samples with lod bias 0 give a median error of 1.2 / 1.2 / 0.7 / 2.1 % at roughness 0.2 /
+# 0.4 / 0.6 / 1; Křivánek's bias +1 (as Filament) 2.0 / 3.3 / 4.2 / 5.8 % (over-blurred: the
+# latlong chain's coarse texels mix sky and ground); 128 samples with bias 0 1.9 / 1.7 / 1.7 /
+# 3.6 %. Only the levels around the roughnesses in view are built (GPUProbe.ensure_glossy).
+ROUGHNESS_LEVELS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0)
+LEVEL_SIZES = (None, 32, 32, 16, 16, 16, 8, 8, 8)
+PREFILTER_SAMPLES = 256
+PREFILTER_LOD_BIAS = 0.0
+PREFILTER_SOURCE = (256, 512)  # (h, w) of the latlong mip chain's level 0
+DFG_SIZE = 32  # texels per side: (n·v, roughness) at texel centres (i + 0.5) / 32
+DFG_SAMPLES = 512
+
+
+def alpha(roughness):
+    return np.square(np.asarray(roughness, np.float64))
+
+
+def d_ggx(nh, a):
+    """GGX normal distribution D(h) for cos θh = n·h and α (fp64)."""
+    a2 = np.square(a)
+    t = np.square(nh) * (a2 - 1.0) + 1.0
+    return a2 / (np.pi * np.square(t))
+
+
+def smith_g2(nv, nl, a):
+    """Height-correlated Smith masking-shadowing G2 (Heitz 2014, eq. 99) for GGX."""
+    def lam(c):
+        c2 = np.maximum(np.square(c), 1e-300)
+        return 0.5 * (-1.0 + np.sqrt(1.0 + np.square(a) * (1.0 - c2) / c2))
+    return 1.0 / (1.0 + lam(nv) + lam(nl))
+
+
+def hammersley(k: int) -> np.ndarray:
+    """(k, 2) Hammersley points: (i + 0.5) / k and the base-2 radical inverse of i."""
+    i = np.arange(k, dtype=np.uint32)
+    b = i.copy()
+    b = ((b << 16) | (b >> 16)) & 0xFFFFFFFF
+    b = ((b & 0x55555555) << 1) | ((b & 0xAAAAAAAA) >> 1)
+    b = ((b & 0x33333333) << 2) | ((b & 0xCCCCCCCC) >> 2)
+    b = ((b & 0x0F0F0F0F) << 4) | ((b & 0xF0F0F0F0) >> 4)
+    b = ((b & 0x00FF00FF) << 8) | ((b & 0xFF00FF00) >> 8)
+    return np.stack([(i + 0.5) / k, b.astype(np.float64) / 2.0 ** 32], -1)
+
+
+def sample_ggx_h(xi: np.ndarray, a) -> np.ndarray:
+    """Tangent-space half-vectors (..., 3) (z = n) distributed with pdf D(h) (n·h) (Karis
+    2013, ImportanceSampleGGX): cos θ = √((1 − ξ2) / (1 + (α² − 1) ξ2)), φ = 2π ξ1."""
+    a = np.asarray(a, np.float64)[..., None]
+    phi = 2.0 * np.pi * xi[..., 0]
+    ct = np.sqrt((1.0 - xi[..., 1]) / (1.0 + (np.square(a) - 1.0) * xi[..., 1]))
+    st = np.sqrt(np.maximum(0.0, 1.0 - np.square(ct)))
+    return np.stack([st * np.cos(phi), st * np.sin(phi), np.broadcast_to(ct, st.shape)], -1)
+
+
+# --- the DFG table ---------------------------------------------------------------------------
+
+def dfg_table(size: int = DFG_SIZE, samples: int = DFG_SAMPLES) -> np.ndarray:
+    """(size, size, 2) table of (A, B), row = roughness, column = n·v, both at texel centres
+    (i + 0.5) / size (see the module docstring). Deterministic (Hammersley)."""
+    c = (np.arange(size) + 0.5) / size
+    nv = c[None, :, None]  # (1, size, 1)
+    a = alpha(c)[:, None, None]  # (size, 1, 1)
+    h = sample_ggx_h(hammersley(samples)[None, None], np.broadcast_to(a[..., 0], (size, size)))
+    v = np.stack([np.sqrt(1.0 - nv ** 2), np.zeros_like(nv), nv], -1)  # (1, size, 1, 3)
+    vh = np.sum(v * h, -1)
+    l_z = 2.0 * vh * h[..., 2] - nv
+    nh = h[..., 2]
+    ok = (l_z > 0.0) & (vh > 0.0)
+    g_vis = np.where(ok, smith_g2(nv, np.maximum(l_z, 1e-12), a) * vh / (nh * nv), 0.0)
+    fc = (1.0 - np.clip(vh, 0.0, 1.0)) ** 5
+    return np.stack([np.mean((1.0 - fc) * g_vis, -1), np.mean(fc * g_vis, -1)], -1)
+
+
+def dfg_reference(nv: float, roughness: float, n: int = 400) -> tuple[float, float]:
+    """(A, B) by midpoint quadrature over the hemisphere of l (fp64; the test's twin of
+    :func:`dfg_table`): A + B = ∫ D G2 / (4 n·v) dl over n·l > 0, split by Schlick's weight."""
+    a = float(alpha(roughness))
+    th = (np.arange(n) + 0.5) / n * (np.pi / 2)
+    ph = (np.arange(2 * n) + 0.5) / (2 * n) * (2 * np.pi)
+    t, p = np.meshgrid(th, ph, indexing="ij")
+    l = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    dw = np.sin(t) * (np.pi / 2 / n) * (2 * np.pi / (2 * n))
+    v = np.array([np.sqrt(1 - nv * nv), 0.0, nv])
+    h = l + v
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    nh, vh, nl = h[..., 2], np.clip(h @ v, 0.0, 1.0), l[..., 2]
+    f = d_ggx(nh, a) * smith_g2(nv, nl, a) / (4.0 * nv) * dw
+    fc = (1.0 - vh) ** 5
+    return float(np.sum((1.0 - fc) * f)), float(np.sum(fc * f))
+
+
+def split_sum(f0, nv, roughness, table: np.ndarray | None = None, multiscatter: bool = True):
+    """Directional albedo of the GGX specular layer, (F0 A + B) (1 + F0 (1 − E) / E), with
+    (A, B) read bilinearly from ``table`` at (n·v, roughness) (clamped to the texel centres),
+    as shaders/brdf.glsl does; F0 (..., 3) or scalar. fp64 reference of ``ggx_specular``."""
+    table = dfg_table() if table is None else table
+    s = table.shape[0]
+    x = np.clip(np.asarray(nv, np.float64) * s - 0.5, 0.0, s - 1.0)
+    y = np.clip(np.asarray(roughness, np.float64) * s - 0.5, 0.0, s - 1.0)
+    x0, y0 = np.minimum(np.floor(x).astype(int), s - 2), np.minimum(np.floor(y).astype(int), s - 2)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    ab = (table[y0, x0] * (1 - fx) + table[y0, x0 + 1] * fx) * (1 - fy) \
+        + (table[y0 + 1, x0] * (1 - fx) + table[y0 + 1, x0 + 1] * fx) * fy
+    a, b = ab[..., 0:1], ab[..., 1:2]
+    f0 = np.asarray(f0, np.float64)
+    spec = f0 * a + b
+    if multiscatter:
+        e = a + b
+        spec = spec * (1.0 + f0 * (1.0 - e) / e)
+    return spec
+
+
+# --- prefiltered radiance --------------------------------------------------------------------
+
+def _frame(n: np.ndarray):
+    """An orthonormal tangent frame (t, b) around unit normals n (..., 3) (Frisvad 2012, with
+    the revised branch of Duff et al. 2017)."""
+    s = np.where(n[..., 2] >= 0.0, 1.0, -1.0)
+    a = -1.0 / (s + n[..., 2])
+    b = n[..., 0] * n[..., 1] * a
+    t = np.stack([1.0 + s * n[..., 0] ** 2 * a, s * b, -s * n[..., 0]], -1)
+    bb = np.stack([b, s + n[..., 1] ** 2 * a, -n[..., 1]], -1)
+    return t, bb
+
+
+def latlong_chain(img: np.ndarray, source=PREFILTER_SOURCE) -> list:
+    """The latlong box-reduced (solid-angle weighted, irradiance.reduce_latlong) to ``source``
+    and then halved down to 2 x 4: the mip chain the prefilter's samples read."""
+    h, w = source
+    out = [irradiance.reduce_latlong(img, h, w)]
+    while out[-1].shape[0] > 2:
+        hh, ww = out[-1].shape[:2]
+        out.append(irradiance.reduce_latlong(out[-1], hh // 2, ww // 2))
+    return out
+
+
+def prefilter(chain: list, dirs: np.ndarray, roughness: float, samples: int = PREFILTER_SAMPLES,
+              lod_bias: float = PREFILTER_LOD_BIAS) -> np.ndarray:
+    """P(r, α) (..., 3) for unit directions ``dirs`` (..., 3): GGX importance sampling with
+    mip-filtered samples (module docstring), n = v = r, weights G2(1, n·l)."""
+    a = float(alpha(roughness))
+    n = np.asarray(dirs, np.float64).reshape(-1, 3)
+    t, b = _frame(n)
+    h0, w0 = chain[0].shape[:2]
+    omega_p = 4.0 * np.pi / (h0 * w0)
+    acc = np.zeros((len(n), 3))
+    wsum = 0.0
+    for xi in hammersley(samples):
+        h = sample_ggx_h(xi[None], a)[0]  # tangent space, the same for every texel
+        nl = 2.0 * h[2] * h[2] - 1.0  # l = 2 (v·h) h − v with v = n: n·l = 2 (n·h)² − 1
+        if nl <= 0.0:
+            continue
+        pdf = d_ggx(h[2], a) / 4.0
+        lod = max(0.5 * np.log2(1.0 / (samples * pdf) / omega_p) + lod_bias, 0.0)
+        hw = h[0] * t + h[1] * b + h[2] * n
+        lw = 2.0 * h[2] * hw - n
+        lo = min(int(np.floor(lod)), len(chain) - 1)
+        hi = min(lo + 1, len(chain) - 1)
+        f = min(lod - lo, 1.0)
+        c = cubemap.sample_equirect(chain[lo], lw)
+        if f > 0.0 and hi != lo:
+            c = c * (1.0 - f) + cubemap.sample_equirect(chain[hi], lw) * f
+        g = float(smith_g2(1.0, nl, a))  # the weight G2(n·v = 1, n·l), see the module docstring
+        acc += g * c
+        wsum += g
+    return (acc / wsum).reshape(np.shape(dirs))
+
+
+def prefilter_reference(img: np.ndarray, dirs: np.ndarray, roughness: float) -> np.ndarray:
+    """The fp64 twin of :func:`prefilter`: Σ L(l) D(h) G2 dω / Σ D(h) G2 dω over every
+    texel of the latlong ``img`` (exact solid angles), h = normalize(n + l), n = v = r."""
+    a = float(alpha(roughness))
+    img = np.asarray(img, np.float64)
+    h, w = img.shape[:2]
+    ld = cubemap.equirect_texel_dirs(h, w).reshape(-1, 3)
+    sa = np.broadcast_to(cubemap.equirect_solid_angles(h, w), (h, w)).reshape(-1)
+    L = img.reshape(-1, 3)
+    out = []
+    for n in np.asarray(dirs, np.float64).reshape(-1, 3):
+        nl = ld @ n
+        hv = ld + n
+        nh = np.clip((hv @ n) / np.maximum(np.linalg.norm(hv, axis=-1), 1e-300), 0.0, 1.0)
+        wgt = np.where(nl > 0.0, d_ggx(nh, a) * smith_g2(1.0, np.maximum(nl, 1e-300), a) * sa, 0.0)
+        out.append(wgt @ L / wgt.sum())
+    return np.array(out).reshape(np.shape(dirs))
+
+
+def levels_for(roughness) -> tuple[int, ...]:
+    """Indices (>= 1) of the prefiltered levels that the shader reads for these roughnesses:
+    the two around each (ggx.glsl ggx_prefiltered), level 0 being the radiance cube."""
+    out = set()
+    for r in roughness:
+        r = min(max(float(r), 0.0), 1.0)
+        k = 0
+        while k < len(ROUGHNESS_LEVELS) - 2 and r > ROUGHNESS_LEVELS[k + 1]:
+            k += 1
+        out.update(i for i in (k, k + 1) if i >= 1 and (i == k or r > ROUGHNESS_LEVELS[k]))
+    return tuple(sorted(out))
+
+
+def prefilter_levels(img: np.ndarray, rotation: float = 0.0, levels=None, chain=None) -> dict:
+    """The prefiltered cubes (6, n, n, 3) of ``ROUGHNESS_LEVELS[k]`` (face ``LEVEL_SIZES[k]``),
+    by level index k, for ``levels`` (default: every level >= 1), of the latlong ``img``, rotated
+    as the radiance cube is (texel d holds P(Rz(rotation) d))."""
+    chain = latlong_chain(img) if chain is None else chain
+    levels = range(1, len(ROUGHNESS_LEVELS)) if levels is None else levels
+    return {k: prefilter(chain, cubemap.rotate_z(cubemap.cube_texel_dirs(LEVEL_SIZES[k]), rotation),
+                         ROUGHNESS_LEVELS[k]) for k in levels}
+
+
+def atlas_rows(k: int) -> int:
+    """First atlas row of level k >= 1 (shaders/ggx.glsl ggx_level)."""
+    return sum(6 * n for n in LEVEL_SIZES[1:k])
+
+
+def prefilter_atlas(levels: dict, atlas: np.ndarray | None = None) -> np.ndarray:
+    """Every level k >= 1 stacked into one atlas, (Σ 6 n_k, max n_k, 3): level k's faces are
+    rows [atlas_rows(k), + 6 n_k), columns [0, n_k); levels missing from ``levels`` stay as they
+    are in ``atlas`` (zero in a new one: never read, see levels_for)."""
+    if atlas is None:
+        atlas = np.zeros((atlas_rows(len(LEVEL_SIZES)), max(LEVEL_SIZES[1:]), 3))
+    for k, lv in levels.items():
+        n = LEVEL_SIZES[k]
+        atlas[atlas_rows(k):atlas_rows(k) + 6 * n, :n] = lv.reshape(6 * n, n, 3)
+    return atlas
+
+
+def glossy(v, n, albedo, ior, specular, roughness, metallic, prefiltered, irradiance, table=None):
+    """The GLOSSY BRDF (shaders/brdf.glsl), fp64: split-sum GGX specular layer of roughness
+    ``roughness`` over a Lambert base weighted by 1 − the dielectric layer's albedo, blended
+    to a metal (F0 = albedo, no base) by ``metallic``. Dielectric F0 = ((ior − 1)/(ior + 1))²
+    · 2 · specular. ``prefiltered(d)`` = P(d, roughness) (..., 3), ``irradiance(n)`` = E(n)."""
+    v, n = np.asarray(v, np.float64), np.asarray(n, np.float64)
+    cos_i = np.clip(-np.sum(n * v, -1), 0.0, 1.0)
+    fd = ((ior - 1.0) / (ior + 1.0)) ** 2 * 2.0 * specular
+    rough = np.full(cos_i.shape, float(np.clip(roughness, 0.0, 1.0)))
+    spec_d = split_sum(fd, cos_i, rough, table)
+    spec = spec_d * (1.0 - metallic) + split_sum(np.asarray(albedo, np.float64), cos_i, rough, table) * metallic
+    r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
+    base = (1.0 - metallic) * (1.0 - spec_d) * np.asarray(albedo, np.float64) * irradiance(n) / np.pi
+    return spec * prefiltered(r) + base

@@ -1,0 +1,71 @@
+/* GGX split-sum image-based lighting (Karis 2013), read by brdf.glsl's GLOSSY variant.
+ * core/ggx.py builds both textures and is the fp64 reference of every function here.
+ *
+ * pref: the prefiltered radiance levels of ROUGHNESS_LEVELS[1:] (0.1, 0.2, ..., 1.0), each a
+ *       6-face atlas of GGX_SIZES[k - 1] texels per side, stacked top to bottom in one
+ *       texture (core/ggx.py prefilter_atlas); level 0 is the radiance cube (probe_radiance).
+ * dfg:  (A, B) over (n.v, roughness), DFG_SIZE^2 texels at centres (i + 0.5) / size
+ *       (core/ggx.py dfg_table). Both are read with texelFetch and filtered by hand in fp32. */
+
+const int GGX_SIZE_TABLE[GGX_LEVELS - 1] = GGX_SIZES;
+const float GGX_ROUGHNESS_TABLE[GGX_LEVELS] = GGX_ROUGHNESS;
+
+/* Seamless bilinear lookup of prefiltered level k >= 1 (the radiance cube's own filter,
+ * cube_bilinear, shifted to the level's rows). */
+vec3 ggx_level(vec3 d, int k)
+{
+  int n = GGX_SIZE_TABLE[k - 1];
+  int y = 0;
+  for (int j = 0; j < k - 1; j++) {
+    y += 6 * GGX_SIZE_TABLE[j];
+  }
+  ivec2 t00, t10, t01, t11;
+  vec2 w;
+  cube_bilinear(d, n, t00, t10, t01, t11, w);
+  ivec2 o = ivec2(0, y);
+  return mix(mix(texelFetch(pref, t00 + o, 0).rgb, texelFetch(pref, t10 + o, 0).rgb, w.x),
+             mix(texelFetch(pref, t01 + o, 0).rgb, texelFetch(pref, t11 + o, 0).rgb, w.x), w.y);
+}
+
+/* P(d, roughness): linear in roughness between the two levels around it
+ * (GGX_ROUGHNESS_TABLE = core/ggx.py ROUGHNESS_LEVELS; levels_for builds exactly these two);
+ * roughness 0 is probe_radiance(d) exactly (MIRROR). */
+vec3 ggx_prefiltered(vec3 d, float roughness)
+{
+  float r = clamp(roughness, 0.0, 1.0);
+  int k = 0;
+  while (k < GGX_LEVELS - 2 && r > GGX_ROUGHNESS_TABLE[k + 1]) {
+    k++;
+  }
+  float f = (r - GGX_ROUGHNESS_TABLE[k]) / (GGX_ROUGHNESS_TABLE[k + 1] - GGX_ROUGHNESS_TABLE[k]);
+  vec3 a = (k == 0) ? probe_radiance(d) : ggx_level(d, k);
+  if (f <= 0.0) {
+    return a;
+  }
+  return mix(a, ggx_level(d, k + 1), f);
+}
+
+/* (A, B) of the DFG table, bilinear between texel centres, clamped at the borders
+ * (core/ggx.py split_sum). */
+vec2 ggx_dfg(float nv, float roughness)
+{
+  int s = textureSize(dfg, 0).x;
+  vec2 xy = clamp(vec2(nv, roughness) * float(s) - 0.5, vec2(0.0), vec2(float(s - 1)));
+  ivec2 p = min(ivec2(floor(xy)), ivec2(s - 2));
+  vec2 w = xy - vec2(p);
+  vec2 a = mix(texelFetch(dfg, p, 0).rg, texelFetch(dfg, p + ivec2(1, 0), 0).rg, w.x);
+  vec2 b = mix(texelFetch(dfg, p + ivec2(0, 1), 0).rg, texelFetch(dfg, p + ivec2(1, 1), 0).rg, w.x);
+  return mix(a, b, w.y);
+}
+
+/* Directional albedo of the specular layer with multiple scattering (Fdez-Aguera 2019):
+ * (F0 A + B) (1 + F0 (1 - E) / E), E = A + B (core/ggx.py split_sum). */
+vec3 ggx_albedo(vec3 f0, vec2 ab)
+{
+  float e = max(ab.x + ab.y, 1e-4);
+  return (f0 * ab.x + ab.y) * (1.0 + f0 * (1.0 - e) / e);
+}
+
+/* Not used: the lobe's dominant direction (Lagarde & de Rousiers 2014, listing 22), bending
+ * r towards n with roughness, measured against Cycles (Principled metal spheres): median error
+ * 5.5 / 15.1 / 7.9 % at roughness 0.3 / 0.45 / 0.6 against 4.7 / 11.7 / 9.0 % along r. */

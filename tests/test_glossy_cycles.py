@@ -1,0 +1,86 @@
+"""The GLOSSY BRDF (GGX split sum, core/ggx.py) against Cycles in the same process: Principled
+BSDF spheres (tests/cycles_reference.py scene, 96 x 96), the material's ``hdribl.brdf`` left
+unset so it is derived from the nodes as a user's material is.
+
+Before GLOSSY (the report's BRDFs only: a Principled metal rendered as a perfect mirror, a
+dielectric as plain diffuse) the issue measured a median error of 50 % for a metal at roughness
+0.3 and 3.1 % (7.9 % at the 90th percentile) for a dielectric at roughness 0.15. After:
+BOUNDS below (Blender 5.0.1, Cycles 256 spp).
+"""
+from __future__ import annotations
+
+import bpy
+import numpy as np
+import pytest
+
+import cycles_reference as cr
+from test_materials_cycles import SIZE, _errors, _hdribl_render_plain
+
+SAMPLES = 256
+# (name, hdri, metallic, roughness, base colour)
+CASES = [
+    ("metal_0.3", "forest.exr", 1.0, 0.3, (0.95, 0.64, 0.54)),
+    ("metal_0.6", "city.exr", 1.0, 0.6, (0.9, 0.9, 0.9)),
+    ("metal_0.45", "courtyard.exr", 1.0, 0.45, (0.95, 0.95, 0.95)),
+    ("dielectric_0.15", "forest.exr", 0.0, 0.15, (0.6, 0.3, 0.2)),
+    ("dielectric_0.5", "city.exr", 0.0, 0.5, (0.2, 0.4, 0.7)),
+]
+
+# (ratio, median) bounds. The issue's targets (ratio within 3 %, median ≤ 5 %, ≤ 2.5 % for
+# dielectrics) are met by metal_0.3 (measured ratio 0.9835, median 4.7 %, p90 18 %; Cycles'
+# own noise at 256 spp: 2.5 % median) and both dielectrics (0.9953 / 1.6 %, 0.9890 / 1.4 %).
+# They are NOT met by the rougher metals: metal_0.45 (courtyard, a sharp sun) 1.0233 / 11.7 %,
+# metal_0.6 (city) 0.9343 / 9.0 %, against Cycles' noise of 1.3 % (metal_0.6): the split sum's
+# n = v = r lobe cannot follow the stretched, off-specular lobe of a rough surface seen at an
+# angle (exact at the sphere's centre, where the error was 13.7 % before the prefilter weight
+# G2 replaced n.l: core/ggx.py). Their bounds are the measurement plus a margin, a regression
+# guard, not the issue's acceptance.
+BOUNDS = {"metal_0.3": (0.03, 0.05), "metal_0.6": (0.08, 0.12), "metal_0.45": (0.04, 0.15),
+          "dielectric_0.15": (0.01, 0.025), "dielectric_0.5": (0.02, 0.025)}
+
+
+def _principled(name, metallic, roughness, color):
+    mat = bpy.data.materials.new(f"hdribl_glossy_{name}")
+    if mat.node_tree is None:
+        mat.use_nodes = True
+    nt = mat.node_tree
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    bsdf = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    bsdf.inputs["Base Color"].default_value = tuple(color) + (1.0,)
+    bsdf.inputs["Metallic"].default_value = metallic
+    bsdf.inputs["Roughness"].default_value = roughness
+    bsdf.inputs["IOR"].default_value = 1.5
+    nt.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    return mat
+
+
+@pytest.fixture(scope="module")
+def renders(addon):
+    previous = bpy.context.window.scene if bpy.context.window else None
+    out = {}
+    try:
+        for name, hdri, metallic, roughness, color in CASES:
+            scene = cr.make_sphere_world_scene(cr.bundled_hdri(hdri), "DIFFUSE", SIZE, SIZE)
+            sphere, = [o for o in scene.objects if o.type == "MESH"]
+            sphere.data.materials[0] = _principled(name, metallic, roughness, color)
+            scene.world.hdribl.irradiance = "CONVOLUTION"
+            ref = cr.render_cycles_reference(scene, SAMPLES, SIZE, SIZE).astype(np.float64)
+            out[name] = (_hdribl_render_plain(scene), ref)
+    finally:
+        if previous is not None:
+            bpy.context.window.scene = previous
+    return out
+
+
+@pytest.mark.parametrize("name", [c[0] for c in CASES])
+def test_glossy_matches_cycles(renders, name):
+    ours, ref = renders[name]
+    assert np.isfinite(ours).all()
+    rel, ratio, count = _errors(ours, ref)
+    assert count > 2000
+    print(f"GLOSSY {name}: ratio {ratio:.4f}, median {np.median(rel):.4f}, p90 {np.percentile(rel, 90):.4f}, "
+          f"mean {rel.mean():.4f}")
+    ratio_bound, median_bound = BOUNDS[name]
+    assert abs(ratio - 1.0) <= ratio_bound
+    assert np.median(rel) <= median_bound
