@@ -175,6 +175,20 @@ MUTANTS = [
            "        data = dataclasses.replace(data, post=dataclasses.replace(data.post, use_bloom=False,"
            " exposure_mode='MANUAL'))\n", ("tests/test_viewport.py",),
            "the viewport leaves out bloom and automatic exposure"),
+    # --- image textures and the GGX split sum (issue 13) --------------------------------------------
+    Mutant("texture_v_flipped_glsl", S + "mesh_vert.glsl", "tex_uv = uv;", "tex_uv = vec2(uv.x, 1.0 - uv.y);",
+           ("tests/test_textures_cycles.py",), "image textures read upside down"),
+    Mutant("texture_link_ignored", A + "scene.py",
+           'return TextureRef(key=f"{image.name}|{image.session_uid}", image=image), ()', "return None, ()",
+           ("tests/test_textures_cycles.py",), "the bridge drops the Image Texture (the colour's default instead)"),
+    Mutant("ggx_prefilter_weight_nl", A + "core/ggx.py", "g = float(smith_g2(1.0, nl, a))", "g = nl",
+           ("tests/test_ggx.py",), "Karis' n.l prefilter weight instead of G2 (not exact at normal incidence)"),
+    Mutant("dfg_schlick_power_4", A + "core/ggx.py", "fc = (1.0 - np.clip(vh, 0.0, 1.0)) ** 5",
+           "fc = (1.0 - np.clip(vh, 0.0, 1.0)) ** 4", ("tests/test_ggx.py",), "DFG table with (1 - v.h)^4"),
+    Mutant("ggx_no_multiscatter_glsl", S + "ggx.glsl", "return (f0 * ab.x + ab.y) * (1.0 + f0 * (1.0 - e) / e);",
+           "return f0 * ab.x + ab.y;", ("tests/test_ggx.py",), "GLOSSY without the multiple-scattering term"),
+    Mutant("ggx_level_offset_glsl", S + "ggx.glsl", "for (int j = 0; j < k - 1; j++) {",
+           "for (int j = 0; j < k; j++) {", ("tests/test_glossy_cycles.py",), "prefiltered levels read one level off"),
 ]
 
 

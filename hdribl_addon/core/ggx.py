@@ -178,13 +178,35 @@ def _frame(n: np.ndarray):
 
 def latlong_chain(img: np.ndarray, source=PREFILTER_SOURCE) -> list:
     """The latlong box-reduced (solid-angle weighted, irradiance.reduce_latlong) to ``source``
-    and then halved down to 2 x 4: the mip chain the prefilter's samples read."""
+    and then halved down to 2 x 4 (each reduced in fp64): the mip chain the prefilter's samples
+    read."""
     h, w = source
     out = [irradiance.reduce_latlong(img, h, w)]
     while out[-1].shape[0] > 2:
         hh, ww = out[-1].shape[:2]
         out.append(irradiance.reduce_latlong(out[-1], hh // 2, ww // 2))
-    return out
+    # float32 (as the GPU's atlas): the samples' gathers are memory-bound, fp32 halves them
+    return [np.ascontiguousarray(level, np.float32) for level in out]
+
+
+def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """cubemap.sample_equirect's lookup (wrap in u, clamp in v, texel centres at (i + 0.5) /
+    size) from (u, v) computed once for every level, by flat ``take`` (about 2x faster)."""
+    h, w = img.shape[:2]
+    flat = img.reshape(-1, img.shape[2])
+    x = u * w - 0.5
+    y = v * h - 0.5
+    x0 = np.floor(x)
+    y0 = np.floor(y)
+    fx = (x - x0)[:, None]
+    fy = (y - y0)[:, None]
+    x0 = x0.astype(np.int64)
+    y0 = y0.astype(np.int64)
+    xa, xb = np.mod(x0, w), np.mod(x0 + 1, w)
+    ya, yb = np.clip(y0, 0, h - 1) * w, np.clip(y0 + 1, 0, h - 1) * w
+    top = np.take(flat, ya + xa, 0) * (1.0 - fx) + np.take(flat, ya + xb, 0) * fx
+    bot = np.take(flat, yb + xa, 0) * (1.0 - fx) + np.take(flat, yb + xb, 0) * fx
+    return top * (1.0 - fy) + bot * fy
 
 
 def prefilter(chain: list, dirs: np.ndarray, roughness: float, samples: int = PREFILTER_SAMPLES,
@@ -210,9 +232,10 @@ def prefilter(chain: list, dirs: np.ndarray, roughness: float, samples: int = PR
         lo = min(int(np.floor(lod)), len(chain) - 1)
         hi = min(lo + 1, len(chain) - 1)
         f = min(lod - lo, 1.0)
-        c = cubemap.sample_equirect(chain[lo], lw)
+        u, v = cubemap.dir_to_equirect_uv(lw)
+        c = _bilinear(chain[lo], u, v)
         if f > 0.0 and hi != lo:
-            c = c * (1.0 - f) + cubemap.sample_equirect(chain[hi], lw) * f
+            c = c * (1.0 - f) + _bilinear(chain[hi], u, v) * f
         g = float(smith_g2(1.0, nl, a))  # the weight G2(n·v = 1, n·l), see the module docstring
         acc += g * c
         wsum += g
