@@ -1,0 +1,78 @@
+"""The bridge's side of image textures and Principled materials (scene.py, no GPU): which
+links are followed, what is ignored and named, UVs from the default UV map, one key per image."""
+from __future__ import annotations
+
+import bmesh
+import bpy
+import numpy as np
+
+from hdribl_addon import scene as bridge
+from hdribl_addon.gpu import pipeline
+
+
+def _material(name, vector_from=None, metallic=0.0, roughness=0.5, image=None):
+    mat = bpy.data.materials.new(name)
+    if mat.node_tree is None:
+        mat.use_nodes = True
+    nt = mat.node_tree
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    bsdf = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    bsdf.inputs["Metallic"].default_value = metallic
+    bsdf.inputs["Roughness"].default_value = roughness
+    nt.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    if image is not None:
+        tex = nt.nodes.new("ShaderNodeTexImage")
+        tex.image = image
+        nt.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+        if vector_from == "MAPPING":
+            nt.links.new(nt.nodes.new("ShaderNodeMapping").outputs["Vector"], tex.inputs["Vector"])
+        elif vector_from == "UV":
+            nt.links.new(nt.nodes.new("ShaderNodeTexCoord").outputs["UV"], tex.inputs["Vector"])
+        elif vector_from == "GENERATED":
+            nt.links.new(nt.nodes.new("ShaderNodeTexCoord").outputs["Generated"], tex.inputs["Vector"])
+    return mat
+
+
+def test_principled_texture_links(addon):
+    img = bpy.data.images.new("hdribl_bridge_tex", 4, 4)
+    plain = bridge.material_data(_material("t_plain", image=img))
+    uv = bridge.material_data(_material("t_uv", "UV", image=img))
+    assert plain.color_texture is not None and plain.color_texture == uv.color_texture  # one key per image
+    assert plain.brdf == "GLOSSY" and plain.roughness == 0.5 and plain.ignored == ()
+    for how in ("MAPPING", "GENERATED"):
+        m = bridge.material_data(_material(f"t_{how}", how, image=img))
+        assert m.color_texture is None and len(m.ignored) == 1 and "Base Color" in m.ignored[0], how
+    # the shader variant: only a textured material samples, and it reads no colour constant
+    spec = pipeline.mesh_spec(plain)
+    assert ("TEX_COLOR", 1) in spec.defines and any(n == "color_tex" for _s, _t, n in spec.samplers)
+    assert all(name != "color" for _t, name in spec.push)
+    untextured = pipeline.mesh_spec(bridge.material_data(_material("t_none")))
+    assert not any(d[0] == "TEX_COLOR" for d in untextured.defines) and len(untextured.vertex_in) == 2
+
+
+def test_principled_derivation(addon):
+    assert bridge.material_data(_material("m_mirror", metallic=1.0, roughness=0.0)).brdf == "MIRROR"
+    m = bridge.material_data(_material("m_rough", metallic=1.0, roughness=0.3))
+    assert (m.brdf, m.metallic) == ("GLOSSY", 1.0)
+    assert abs(m.roughness - 0.3) < 1e-6
+
+
+def test_uvs_from_the_render_uv_map(addon):
+    me = bpy.data.meshes.new("hdribl_uv_quad")
+    bm = bmesh.new()
+    a = bm.loops.layers.uv.new("A")
+    b = bm.loops.layers.uv.new("B")
+    bmesh.ops.create_grid(bm, x_segments=1, y_segments=1, size=1.0)
+    for face in bm.faces:
+        for loop in face.loops:
+            loop[a].uv = (0.25, 0.25)
+            loop[b].uv = (0.75, 0.5)
+    bm.to_mesh(me)
+    bm.free()
+    me.uv_layers["B"].active_render = True
+    data = bridge.mesh_arrays(me, "quad", 0)
+    assert data.uvs.shape == (6, 2) and np.allclose(data.uvs, (0.75, 0.5))
+    me2 = bpy.data.meshes.new("hdribl_no_uv")
+    me2.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    assert bridge.mesh_arrays(me2, "tri", 0).uvs is None
