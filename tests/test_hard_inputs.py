@@ -12,24 +12,10 @@ import numpy as np
 import pytest
 
 from hdribl_addon.core import probe_io, probe_store
-from hdribl_addon.core.oiio import oiio
+from helpers import render_frame as render
+from helpers import write_image
 
 W, H = 48, 27
-
-
-def write_image(path, img, orientation=None):
-    """``img`` (h, w, 3) rows top-first, written with OpenImageIO as float."""
-    OIIO = oiio()
-    img = np.ascontiguousarray(img, np.float32)
-    spec = OIIO.ImageSpec(img.shape[1], img.shape[0], 3, OIIO.FLOAT)
-    if orientation is not None:
-        spec.attribute("Orientation", int(orientation))
-    out = OIIO.ImageOutput.create(str(path))
-    assert out is not None, OIIO.geterror()
-    assert out.open(str(path), spec), out.geterror()
-    out.write_image(img)
-    out.close()
-    return str(path)
 
 
 def write_pfm_by_hand(path, img):
@@ -176,15 +162,7 @@ def scene_with_probe(probe_path, size=(W, H)):
     return scene
 
 
-def render(scene):
-    from hdribl_addon import frames
 
-    frames.capture_images(True)
-    before = frames.of_scene(scene)
-    bpy.ops.render.render()
-    log = frames.of_scene(scene)
-    assert log is not before and log.count == 1
-    return log.last
 
 
 def test_pfm_render_matches_exr_render(addon, tmp_path):
@@ -291,7 +269,8 @@ def test_missing_world_image_and_panorama_camera_warn(addon, tmp_path):
     assert bridge.scene_warnings(scene) == warn
     labels = []  # the probe panel shows it too (a layout stand-in: headless has no window)
     stub = SimpleNamespace(prop=lambda *a, **k: None, label=lambda **k: labels.append((k.get("text"), k.get("icon"))))
-    stub.column = stub.box = lambda **k: stub
+    stub.column = stub.box = stub.row = lambda **k: stub
+    stub.template_icon_view = stub.operator = lambda *a, **k: None  # the gallery, the file browser
     ui.WORLD_PT_hdribl_probe.draw(SimpleNamespace(layout=stub), SimpleNamespace(scene=scene, world=scene.world))
     assert (warn[0], "ERROR") in labels
     scene.camera.data.type = "PANO"
