@@ -13,7 +13,7 @@ from hdribl_addon.core.scene_data import (
     CameraData, FrameData, InstanceData, MaterialData, ProbeRequest, look_at_view, perspective_matrix,
 )
 from geometry import uv_sphere
-from test_hard_inputs import write_image
+from helpers import write_image
 
 ROUGHNESS = (0.0, 0.05, 0.15, 0.3, 0.45, 0.7, 1.0)
 
