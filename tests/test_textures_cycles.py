@@ -93,7 +93,7 @@ def _scene(kind: str, use_texture: bool = True):
     sphere.data = _uv_sphere_with_uvs()
     sphere.data.materials.append(_textured_material(_image(kind), use_texture))
     scene.world.hdribl.irradiance = "CONVOLUTION"
-    return scene
+    return scene, sphere
 
 
 @pytest.fixture(scope="module")
@@ -105,11 +105,12 @@ def renders(addon):
     try:
         prefs.anisotropic_filter = "FILTER_0"  # docs/platform.md: lod-0 reads otherwise blurred
         for kind in ("SRGB", "NONCOLOR", "FLOAT"):
-            scene = _scene(kind)
+            scene, sphere = _scene(kind)
             ref = cr.render_cycles_reference(scene, 256, SIZE, SIZE).astype(np.float64)
             out[kind] = (_hdribl_render_plain(scene), ref)
             if kind == "SRGB":  # the texture link removed: what hdribl showed before textures
-                scene.objects["Sphere"].data.materials[0] = _textured_material(bpy.data.images[f"hdribl_test_tex_{kind}"], False)
+                # (the object: an earlier test's "Sphere" may hold that name)
+                sphere.data.materials[0] = _textured_material(bpy.data.images[f"hdribl_test_tex_{kind}"], False)
                 out["UNTEXTURED"] = (_hdribl_render_plain(scene), ref)
     finally:
         prefs.anisotropic_filter = saved
