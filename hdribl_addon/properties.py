@@ -64,6 +64,18 @@ IRRADIANCES = (
     ("CONVOLUTION", "Convolution Cube", "The report's cosine-convolved cube map (16 texels per face): 0.2-1 % mean error on the shipped probes"),
     ("SH9", "Spherical Harmonics", "Nine coefficients (Ramamoorthi and Hanrahan), windowed so they are never negative: faster to build, 2-24 % mean error under a sun"),
 )
+STREAK_TYPES = (
+    ("STAR", "Star", "Eight rays: horizontal, vertical and diagonal (Kawase's sunny cross)"),
+    ("CROSS", "Cross", "Four diagonal rays, as a cross-screen filter"),
+    ("SNOW_CROSS", "Snow Cross", "Six rays, one of them vertical, like a snowflake"),
+    ("VERTICAL_SLITS", "Vertical Slits", "Two vertical rays, as through a vertical slit aperture"),
+    ("CUSTOM", "Custom", "The number of rays set below"),
+)
+STREAK_RESOLUTIONS = (
+    ("AUTO", "Automatic", "A quarter of the frame for up to two oblique rays or six along the axes, an eighth for more, so the streaks cost less than the bloom"),
+    ("QUARTER", "1/4", "A quarter of the frame's resolution (Kawase's): thinner streaks, cost grows with the rays"),
+    ("EIGHTH", "1/8", "An eighth of the frame's resolution: a quarter of the cost, streaks twice as wide and long"),
+)
 BRDFS = (
     ("MIRROR", "Mirror", "Perfect mirror: the probe seen in the reflection direction, tinted by the colour"),
     ("GLASS", "Glass", "Refraction and reflection mixed by Fresnel's term"),
@@ -187,6 +199,30 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     use_vignette: BoolProperty(
         name="Vignette",
         description="Darken the frame towards its corners",
+        default=False,
+        update=_tag_redraw,
+    )
+    use_streaks: BoolProperty(
+        name="Light Streaks",
+        description="Star-shaped glare from bright points (Kawase's directional blurs of the bright-pass, at a quarter of the resolution)",
+        default=False,
+        update=_tag_redraw,
+    )
+    use_afterimage: BoolProperty(
+        name="Afterimage",
+        description="Bright lights leave a trail on the eye that fades with scene time (Kawase's afterimage), the same at any frame rate",
+        default=False,
+        update=_tag_redraw,
+    )
+    use_white_balance: BoolProperty(
+        name="White Balance",
+        description="Neutralise the colour of the light: a von Kries adaptation in Bradford's cone space from the white of the temperature and tint below to D65",
+        default=False,
+        update=_tag_redraw,
+    )
+    use_blue_shift: BoolProperty(
+        name="Night Blue Shift",
+        description="Shift colours towards blue as the eye adapts to darkness and rods take over (Krawczyk et al. 2005), driven by the adapted luminance",
         default=False,
         update=_tag_redraw,
     )
@@ -328,6 +364,130 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         min=3,
         max=13,
         step=2,
+        update=_tag_redraw,
+    )
+    streak_type: EnumProperty(
+        name="Type",
+        description="Shape of the glare: number and angle of its rays",
+        items=STREAK_TYPES,
+        default="STAR",
+        update=_tag_redraw,
+    )
+    streak_rays: IntProperty(
+        name="Rays",
+        description="Number of rays of the Custom type, evenly spaced around the highlight",
+        default=6,
+        min=1,
+        max=16,
+        update=_tag_redraw,
+    )
+    streak_rotation: FloatProperty(
+        name="Rotation",
+        description="Angle added to the rays of the type (counter-clockwise)",
+        default=0.0,
+        subtype="ANGLE",
+        update=_tag_redraw,
+    )
+    streak_threshold: FloatProperty(
+        name="Threshold",
+        description="Luminance above which pixels streak, as a multiple of the frame's log-average luminance",
+        default=8.0,
+        min=0.0,
+        soft_max=100.0,
+        update=_tag_redraw,
+    )
+    streak_intensity: FloatProperty(
+        name="Intensity",
+        description="Weight of the streaks added to the image (the energy of the bright-pass, spread along the rays)",
+        default=0.5,
+        min=0.0,
+        soft_max=4.0,
+        update=_tag_redraw,
+    )
+    streak_attenuation: FloatProperty(
+        name="Attenuation",
+        description="Fraction of the light kept per texel along a ray (Kawase's a): closer to 1 gives longer streaks",
+        default=0.95,
+        min=0.0,
+        max=1.0,
+        subtype="FACTOR",
+        update=_tag_redraw,
+    )
+    streak_passes: IntProperty(
+        name="Passes",
+        description="Blur passes per ray: the streak is 4^passes texels of the quarter-resolution level long",
+        default=3,
+        min=1,
+        max=4,
+        update=_tag_redraw,
+    )
+    streak_color_shift: FloatProperty(
+        name="Colour Shift",
+        description="Tint of the far segments of each streak (warm, then purple and blue), as in a lens's colour fringes",
+        default=0.5,
+        min=0.0,
+        max=1.0,
+        subtype="FACTOR",
+        update=_tag_redraw,
+    )
+    afterimage_threshold: FloatProperty(
+        name="Threshold",
+        description="Luminance above which lights leave an afterimage, as a multiple of the frame's log-average luminance",
+        default=8.0,
+        min=0.0,
+        soft_max=100.0,
+        update=_tag_redraw,
+    )
+    afterimage_intensity: FloatProperty(
+        name="Intensity",
+        description="Weight of the afterimage added to the image",
+        default=0.5,
+        min=0.0,
+        soft_max=4.0,
+        update=_tag_redraw,
+    )
+    afterimage_half_life: FloatProperty(
+        name="Half-Life",
+        description="Scene time in seconds for a trail to fade to half (0 = no trail: the glow follows the lights at once)",
+        default=0.25,
+        min=0.0,
+        soft_max=5.0,
+        subtype="TIME_ABSOLUTE",
+        update=_tag_redraw,
+    )
+    white_balance_temperature: FloatProperty(
+        name="Temperature",
+        description="Colour temperature of the light in kelvin (CIE daylight locus; Planckian below 4000 K): a white lit by it renders white. 6504 K (D65) changes nothing",
+        default=6504.0,
+        min=1667.0,
+        max=25000.0,
+        soft_min=2000.0,
+        soft_max=12000.0,
+        step=1000,
+        update=_tag_redraw,
+    )
+    white_balance_tint: FloatProperty(
+        name="Tint",
+        description="Offset of the light's colour from the temperature's white, in 1/10000 of CIE 1960 uv; positive is a greener light (corrected towards magenta)",
+        default=0.0,
+        min=-100.0,
+        max=100.0,
+        update=_tag_redraw,
+    )
+    blue_shift_nits: FloatProperty(
+        name="Luminance Scale",
+        description="Luminance in cd/m2 of a scene-linear value of 1: rods take over below about 0.04 cd/m2 of adapted luminance",
+        default=100.0,
+        min=1e-6,
+        soft_min=0.01,
+        soft_max=10000.0,
+        update=_tag_redraw,
+    )
+    streak_resolution: EnumProperty(
+        name="Resolution",
+        description="Resolution the streaks are computed at",
+        items=STREAK_RESOLUTIONS,
+        default="AUTO",
         update=_tag_redraw,
     )
     vignette_strength: FloatProperty(
