@@ -6,7 +6,8 @@ when a mesh's version changes), render targets (rebuilt only when the size chang
 
 The passes of one frame (:meth:`Pipeline.render`, read it top to bottom):
     meshes     upload changed meshes and the instances' matrices; the draw list
-    probe      radiance cube; irradiance only when a drawn BRDF reads it (NEEDS_IRRADIANCE)
+    probe      radiance cube; irradiance / GGX levels only when a drawn BRDF reads them
+               (NEEDS_IRRADIANCE, NEEDS_GLOSSY)
     scene      background from the cube, then meshes with depth             -> HDR (RGBA32F)
     post       exposure / bloom / vignette / tone mapping (gpu/post.py)     -> display (RGBA32F)
     readback   the HDR and display images, each only when asked for
@@ -36,30 +37,42 @@ OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n
 
 # BRDFs whose shader calls probe_irradiance(n) (shaders/brdf.glsl): the probe builds its
 # irradiance only when one of them is visible.
-NEEDS_IRRADIANCE = ("DIFFUSE", "PORCELAIN")
+NEEDS_IRRADIANCE = ("DIFFUSE", "PORCELAIN", "GLOSSY")
+# BRDFs whose shader reads the GGX split sum (shaders/ggx.glsl): the probe builds its
+# prefiltered levels only when one of them is visible.
+NEEDS_GLOSSY = ("GLOSSY",)
 
 
 def mesh_spec(material: MaterialData, probe_defines: tuple = ()) -> sl.ShaderSpec:
     """Shader variant for one BRDF: only the code a material needs is compiled (the diffuse
-    BRDFs add the probe's irradiance, see NEEDS_IRRADIANCE), and it declares exactly the push
-    constants that its code reads (shaders/brdf.glsl, mesh_frag.glsl): a holdout reads only
-    ``viewproj``, the Fresnel BRDFs add ``params`` (ior, exact Fresnel)."""
+    BRDFs add the probe's irradiance, see NEEDS_IRRADIANCE; a colour texture adds the UV
+    attribute, its varying and the ``color_tex`` sampler, TEX_COLOR), and it declares exactly
+    the push constants that its code reads (shaders/brdf.glsl, mesh_frag.glsl): a holdout
+    reads only ``viewproj``, a textured one no ``color``, the Fresnel BRDFs add ``params``
+    (ior, exact Fresnel)."""
     irr = material.brdf in NEEDS_IRRADIANCE
+    glossy = material.brdf in NEEDS_GLOSSY
+    tex = material.color_texture is not None and material.brdf != "HOLDOUT"
     push = (("MAT4", "viewproj"),)
     if material.brdf != "HOLDOUT":
-        push += (("VEC4", "cam_pos"), ("VEC4", "color"))
-    if material.brdf in ("GLASS", "PORCELAIN"):
+        push += (("VEC4", "cam_pos"),) + (() if tex else (("VEC4", "color"),))
+    if material.brdf in ("GLASS", "PORCELAIN", "GLOSSY"):
         push += (("VEC4", "params"),)
+    samplers = probe_gpu.PROBE_SAMPLERS + (probe_gpu.IRRADIANCE_SAMPLERS if irr else ())
+    samplers += probe_gpu.GLOSSY_SAMPLERS if glossy else ()
+    if tex:
+        samplers += ((len(samplers), "FLOAT_2D", "color_tex"),)
     return sl.ShaderSpec(
         name="hdribl_mesh",
         sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())
-        + ("brdf.glsl", "mesh_frag.glsl"),
+        + (("ggx.glsl",) if glossy else ()) + ("brdf.glsl", "mesh_frag.glsl"),
         vertex=("mesh_vert.glsl",),
-        vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor")),
-        varyings=(("VEC3", "world_pos"), ("VEC3", "world_nor")),
-        samplers=probe_gpu.PROBE_SAMPLERS + (probe_gpu.IRRADIANCE_SAMPLERS if irr else ()),
+        vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor")) + (((2, "VEC2", "uv"),) if tex else ()),
+        varyings=(("VEC3", "world_pos"), ("VEC3", "world_nor")) + ((("VEC2", "tex_uv"),) if tex else ()),
+        samplers=samplers,
         push=push,
-        defines=((f"BRDF_{material.brdf}", 1),) + tuple(probe_defines),
+        defines=((f"BRDF_{material.brdf}", 1),) + ((("TEX_COLOR", 1),) if tex else ())
+        + (probe_gpu.GLOSSY_DEFINES if glossy else ()) + tuple(probe_defines),
         typedef=OBJECT_BLOCK,
         uniform_bufs=((0, "ObjectBlock", "obj"),),
     )
@@ -133,6 +146,9 @@ class _MeshBatches:
         fmt = gpu.types.GPUVertFormat()
         fmt.attr_add(id="pos", comp_type="F32", len=3, fetch_mode="FLOAT")
         fmt.attr_add(id="nor", comp_type="F32", len=3, fetch_mode="FLOAT")
+        self.has_uvs = mesh.uvs is not None
+        if self.has_uvs:  # a shader that does not read it ignores the attribute
+            fmt.attr_add(id="uv", comp_type="F32", len=2, fetch_mode="FLOAT")
         self.version = mesh.version
         self.ranges = []
         for slot, first, count in mesh.ranges:
@@ -141,6 +157,8 @@ class _MeshBatches:
             vbo = gpu.types.GPUVertBuf(fmt, count)
             vbo.attr_fill("pos", np.ascontiguousarray(mesh.positions[first:first + count], np.float32))
             vbo.attr_fill("nor", np.ascontiguousarray(mesh.normals[first:first + count], np.float32))
+            if self.has_uvs:
+                vbo.attr_fill("uv", np.ascontiguousarray(mesh.uvs[first:first + count], np.float32))
             self.ranges.append((slot, gpu.types.GPUBatch(type="TRIS", buf=vbo)))
 
 
@@ -259,13 +277,34 @@ class Pipeline:
 
     def _draw_list(self, frame: FrameData, blocks: dict) -> list:
         """(instance, batch, material) of every draw of the scene pass, in order: each
-        material range of each instance that has a mesh and an ObjectBlock."""
+        material range of each instance that has a mesh and an ObjectBlock. A textured
+        material on a mesh without UV map draws its plain colour."""
         draws = []
         for inst in frame.instances:
             batches = self._meshes.get(inst.mesh_key)
             if batches is not None and id(inst) in blocks:
-                draws += [(inst, batch, material_of(inst, slot)) for slot, batch in batches.ranges]
+                for slot, batch in batches.ranges:
+                    mat = material_of(inst, slot)
+                    if mat.color_texture is not None and not batches.has_uvs:
+                        mat = replace(mat, color_texture=None)
+                    draws.append((inst, batch, mat))
         return draws
+
+    @staticmethod
+    def _image_textures(draws: list) -> dict:
+        """The GPU texture of every image the draws sample, by TextureRef key: one per image,
+        however many materials use it. ``gpu.texture.from_image`` returns Blender's own
+        texture of the image (mipmapped, trilinear, repeat; cached by Blender and rebuilt when
+        the image changes), holding scene-linear colour: sRGB 8-bit images decode in the
+        sampler (SRGB8_A8), Non-Color ones are read as stored, float images are linear."""
+        import gpu
+
+        out = {}
+        for _inst, _batch, mat in draws:
+            ref = mat.color_texture
+            if ref is not None and ref.key not in out:
+                out[ref.key] = gpu.texture.from_image(ref.image)
+        return out
 
     # --- passes ---------------------------------------------------------------------------
     def _scene_pass(self, frame: FrameData, draws: list, blocks: dict, probe_defines: tuple,
@@ -289,6 +328,7 @@ class Pipeline:
         basis[:3, :3] = cam.ray_basis()
         background = {"ray_basis": basis, "bg_alpha": 0.0 if frame.transparent_background else 1.0}
         bg, *shaders = [sl.shader(spec) for spec in [bg_spec] + specs]  # compiled once per process
+        images = self._image_textures(draws)
 
         with fb.bind():
             fb.clear(depth=1.0)  # no colour clear: the background pass writes every pixel
@@ -299,13 +339,18 @@ class Pipeline:
             gpu.state.depth_mask_set(True)
             gpu.state.face_culling_set("NONE")
             for (inst, batch, mat), spec, sh in zip(draws, specs, shaders):
-                values = {"viewproj": vp, "cam_pos": cam_pos, "color": list(mat.color) + [1.0],
-                          "params": [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0]}
+                params = ([float(mat.ior), float(mat.specular), float(mat.roughness), float(mat.metallic)]
+                          if mat.brdf == "GLOSSY" else [float(mat.ior), float(bool(mat.use_exact_fresnel)), 0.0, 0.0])
+                values = {"viewproj": vp, "cam_pos": cam_pos, "color": list(mat.color) + [1.0], "params": params}
                 sh.bind()
                 sh.uniform_block("obj", blocks[id(inst)])
                 # the variant's samplers, then exactly the push constants it declares (and reads)
-                sl.bind_inputs(sh, samplers[mat.brdf in NEEDS_IRRADIANCE],
-                               {name: values[name] for _typ, name in spec.push})
+                textures = samplers[mat.brdf in NEEDS_IRRADIANCE]
+                if mat.brdf in NEEDS_GLOSSY:
+                    textures = {**textures, **samplers["glossy"]}
+                if any(name == "color_tex" for _slot, _typ, name in spec.samplers):
+                    textures = {**textures, "color_tex": images[mat.color_texture.key]}
+                sl.bind_inputs(sh, textures, {name: values[name] for _typ, name in spec.push})
                 batch.draw(sh)
             gpu.state.depth_test_set("NONE")
             gpu.state.depth_mask_set(False)
@@ -322,11 +367,15 @@ class Pipeline:
             blocks = self._object_blocks(frame)
             draws = self._draw_list(frame, blocks)
         needs_irradiance = any(mat.brdf in NEEDS_IRRADIANCE for _inst, _batch, mat in draws)
-        with clock("probe"):  # the radiance cube; the irradiance only if a visible BRDF reads it
+        needs_glossy = any(mat.brdf in NEEDS_GLOSSY for _inst, _batch, mat in draws)
+        with clock("probe"):  # the radiance cube; irradiance / GGX levels only if a visible BRDF reads them
             probe = self.probes.get(frame.probe)
             if needs_irradiance:
                 probe.ensure_irradiance(frame.probe.irradiance)
-            samplers = {False: probe.samplers(), True: probe.samplers(True) if needs_irradiance else None}
+            if needs_glossy:
+                probe.ensure_glossy(mat.roughness for _inst, _batch, mat in draws if mat.brdf in NEEDS_GLOSSY)
+            samplers = {False: probe.samplers(), True: probe.samplers(True) if needs_irradiance else None,
+                        "glossy": probe.glossy_samplers() if needs_glossy else None}
         with clock("scene"):  # background, then meshes with depth -> HDR (RGBA32F)
             hdr, fb = self._targets(w, h)
             self._scene_pass(frame, draws, blocks, probe.defines, samplers, fb, w, h)

@@ -1,10 +1,12 @@
-/* BRDFs of the report (Jorge & Frishert 2007, section 2.2): mirror, glass, diffuse, porcelain.
+/* BRDFs of the report (Jorge & Frishert 2007, section 2.2): mirror, glass, diffuse, porcelain;
+ * and GLOSSY (GGX split sum, beyond the report).
  * One is compiled per shader variant via the BRDF_* define (gpu/pipeline.py mesh_spec).
  * fp64 reference of every function here: core/brdf.py and core/fresnel.py.
  *
- * Inputs: color.rgb = material colour; params.x = ior; params.y > 0.5 = exact Fresnel
+ * Inputs: albedo = material colour (color.rgb, or its texture: mesh_frag.glsl);
+ * params.x = ior; params.y > 0.5 = exact Fresnel
  * (dielectric equations) instead of Schlick's approximation.
- * shade(v, n, inside): v = unit eye -> surface direction, n = unit shading normal on the eye's
+ * shade(v, n, inside, albedo): v = unit eye -> surface direction, n = unit shading normal on the eye's
  * side, inside = the eye sees the surface from inside the mesh (a back face of a closed
  * mesh: light goes from the medium, n1 = ior, out to air, n2 = 1).
  * probe_radiance(d) (probe_sample.glsl) is the radiance arriving from direction d;
@@ -54,12 +56,12 @@ float fresnel_term(float cos_i, float n1, float n2)
 }
 #endif /* the Fresnel BRDFs: only their variants declare params (gpu/pipeline.py mesh_spec) */
 
-vec3 shade(vec3 v, vec3 n, bool inside)
+vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
 {
   float cos_i = clamp(-dot(n, v), 0.0, 1.0);
 #if defined(BRDF_MIRROR)
   /* Perfect mirror: the probe in the reflection direction r = v - 2 (n.v) n, tinted. */
-  return color.rgb * probe_radiance(reflect(v, n));
+  return albedo * probe_radiance(reflect(v, n));
 #elif defined(BRDF_GLASS)
   /* Report sec. 2.2: refraction and reflection both looked up in the probe and mixed by
    * Fresnel's term, L = F L(r) + (1 - F) color L(t). Single interface: t = refract(v, n,
@@ -76,17 +78,33 @@ vec3 shade(vec3 v, vec3 n, bool inside)
   }
   float f = fresnel_term(cos_i, n1, n2);
   vec3 t = refract(v, n, eta);
-  return f * lr + (1.0 - f) * color.rgb * probe_radiance(t);
+  return f * lr + (1.0 - f) * albedo * probe_radiance(t);
+#elif defined(BRDF_GLOSSY)
+  /* Split-sum GGX (Karis 2013; ggx.glsl, core/ggx.py): a specular layer of roughness
+   * params.z over a Lambert base, blended to a metal (F0 = albedo, no base) by metallic
+   * params.w. Dielectric F0 = ((ior - 1) / (ior + 1))^2 * 2 * specular (params.x = ior,
+   * params.y = Principled's Specular IOR Level, 0.5 = F0 of the IOR). The base is weighted
+   * by 1 - the dielectric layer's albedo, so no more energy leaves than arrives (Cycles'
+   * Principled layers the same way). core/ggx.py glossy is the fp64 statement. */
+  float rough = clamp(params.z, 0.0, 1.0);
+  float metal = clamp(params.w, 0.0, 1.0);
+  float fd = (params.x - 1.0) / (params.x + 1.0);
+  fd = fd * fd * 2.0 * params.y;
+  vec2 ab = ggx_dfg(cos_i, rough);
+  vec3 spec_d = ggx_albedo(vec3(fd), ab);
+  vec3 spec = mix(spec_d, ggx_albedo(albedo, ab), metal);
+  vec3 base = (1.0 - metal) * (1.0 - spec_d) * albedo * probe_irradiance(n) * (1.0 / M_PI);
+  return spec * ggx_prefiltered(reflect(v, n), rough) + base;
 #elif defined(BRDF_DIFFUSE)
   /* Lambert: albedo E(n) / pi; the report indexes its irradiance (diffuse convolution) map
    * with the normal. */
-  return color.rgb * probe_irradiance(n) * (1.0 / M_PI);
+  return albedo * probe_irradiance(n) * (1.0 / M_PI);
 #elif defined(BRDF_PORCELAIN)
   /* Report sec. 2.2: a diffuse base plus a Fresnel-weighted mirror reflection (air -> ior,
    * F0 = ((ior - 1) / (ior + 1))^2). The base is weighted by the coat's transmittance 1 - F
    * so that no more energy leaves than arrives (core/brdf.py porcelain). */
   float f = fresnel_term(cos_i, 1.0, params.x);
-  vec3 base = color.rgb * probe_irradiance(n) * (1.0 / M_PI);
+  vec3 base = albedo * probe_irradiance(n) * (1.0 / M_PI);
   return (1.0 - f) * base + f * probe_radiance(reflect(v, n));
 #else
   return vec3(0.0);
