@@ -124,7 +124,8 @@ class ViewportSession:
         cam = bridge.viewport_camera(region_data, width, height)
         data = self.bridge.frame(depsgraph, cam, previous=self.meshes, time=now, dt=dt)
         self.meshes = data.meshes
-        result = self.pipeline.render(data, read_hdr=False, read_display=False)
+        # progressive: jittered AA adds one sample per redraw while the view stands still
+        result = self.pipeline.render(data, read_hdr=False, read_display=False, progressive=True)
         self.log.record(result)
         frames.publish(depsgraph.scene, self.log)
         return self.pipeline.display_texture, result.stats
@@ -187,8 +188,8 @@ class HDRIBLRenderEngine(bpy.types.RenderEngine):
         draw_texture_2d(tex, (0, 0), region.width, region.height)
         self.unbind_display_space_shader()
         gpu.state.blend_set("NONE")
-        if stats.get("post", {}).get("adapting"):
-            self.tag_redraw()  # exposure still moving towards its target
+        if stats.get("post", {}).get("adapting") or not stats.get("aa", {}).get("converged", True):
+            self.tag_redraw()  # exposure still moving towards its target, or AA samples still to add
 
 
 classes = (HDRIBLRenderEngine,)

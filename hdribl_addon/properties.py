@@ -64,6 +64,11 @@ IRRADIANCES = (
     ("CONVOLUTION", "Convolution Cube", "The report's cosine-convolved cube map (16 texels per face): 0.2-1 % mean error on the shipped probes"),
     ("SH9", "Spherical Harmonics", "Nine coefficients (Ramamoorthi and Hanrahan), windowed so they are never negative: faster to build, 2-24 % mean error under a sun"),
 )
+AA_MODES = (
+    ("NONE", "None", "One sample at each pixel centre: stair-stepped edges"),
+    ("SUPERSAMPLE", "Supersampling", "Draw the scene at k x k the resolution (k x k = the largest square not above Samples) and average each k x k block in scene-linear HDR"),
+    ("JITTER", "Jittered Accumulation", "Draw the scene once per sample, each moved by a sub-pixel offset, and average them in HDR; the viewport adds one sample per redraw while the view stands still"),
+)
 BRDFS = (
     ("MIRROR", "Mirror", "Perfect mirror: the probe seen in the reflection direction, tinted by the colour"),
     ("GLASS", "Glass", "Refraction and reflection mixed by Fresnel's term"),
@@ -314,6 +319,23 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         default=0.4,
         min=0.0,
         max=1.5,
+        update=_tag_redraw,
+    )
+    # --- geometry anti-aliasing (core/antialias.py; README: Anti-aliasing) --------------------
+    aa_mode: EnumProperty(
+        name="Anti-Aliasing",
+        description="How edges are smoothed (in scene-linear HDR, before the exposure and tone mapping)",
+        items=AA_MODES,
+        default="JITTER",
+        update=_tag_redraw,
+    )
+    aa_samples: IntProperty(
+        name="Samples",
+        description="Samples per pixel (supersampling uses the largest square grid not above it: 4 = 2 x 2, 9 = 3 x 3)",
+        default=4,
+        min=1,
+        max=64,
+        soft_max=16,
         update=_tag_redraw,
     )
 

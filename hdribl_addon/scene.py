@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields
 import bpy
 import numpy as np
 
+from .core.antialias import AASettings
 from .core.post_settings import PostSettings
 from .core.scene_data import (
     NO_MATERIAL, CameraData, FrameData, InstanceData, MaterialData, MeshData, ProbeRequest,
@@ -167,6 +168,12 @@ def probe_request(scene) -> ProbeRequest:
 
 
 # --- settings and materials ------------------------------------------------------------------
+
+def aa_settings(scene) -> AASettings:
+    """``scene.hdribl.aa_mode`` / ``aa_samples`` as AASettings (core/antialias.py)."""
+    s = scene.hdribl
+    return AASettings(mode=s.aa_mode, samples=int(s.aa_samples))
+
 
 def post_settings(scene) -> PostSettings:
     """Every PostSettings field from the ``scene.hdribl`` property of the same name
@@ -337,7 +344,8 @@ class SceneBridge:
         meshes, instances = self.geometry(depsgraph, previous)
         return FrameData(camera=camera, probe=probe_request(scene), post=post_settings(scene),
                          meshes=meshes, instances=instances, time=time, dt=dt,
-                         transparent_background=bool(scene.render.film_transparent))
+                         transparent_background=bool(scene.render.film_transparent),
+                         aa=aa_settings(scene))
 
 
 # --- cameras ---------------------------------------------------------------------------------

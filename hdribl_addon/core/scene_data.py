@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .antialias import AASettings
 from .post_settings import PostSettings
 
 
@@ -131,6 +132,8 @@ class FrameData:
     time: float = 0.0  # seconds (scene time in renders, wall clock in the viewport)
     dt: float = 0.0  # seconds since the previous frame of the same view (0 = first frame)
     transparent_background: bool = False  # Blender's Film > Transparent: background alpha 0
+    # geometry anti-aliasing (core/antialias.py); NONE here, on by default in scene.hdribl
+    aa: AASettings = AASettings()
 
 
 def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:

@@ -8,6 +8,9 @@ The passes of one frame (:meth:`Pipeline.render`, read it top to bottom):
     meshes     upload changed meshes and the instances' matrices; the draw list
     probe      radiance cube; irradiance only when a drawn BRDF reads it (NEEDS_IRRADIANCE)
     scene      background from the cube, then meshes with depth             -> HDR (RGBA32F)
+               anti-aliased (core/antialias.py): SUPERSAMPLE draws it at k x the size and
+               box-resolves it (aa_resolve); JITTER draws it once per sub-pixel offset and
+               averages in HDR (aa_accumulate), before the luminance reduction of the post
     post       exposure / bloom / vignette / tone mapping (gpu/post.py)     -> display (RGBA32F)
     readback   the HDR and display images, each only when asked for
 """
@@ -18,6 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..core import antialias as core_aa
 from ..core.scene_data import NO_MATERIAL, FrameData, MaterialData, MeshData
 from . import probe_gpu
 from . import shader_lib as sl
@@ -30,6 +34,30 @@ BACKGROUND = sl.ShaderSpec(
     samplers=probe_gpu.PROBE_SAMPLERS,
     push=(("MAT4", "ray_basis"), ("FLOAT", "bg_alpha")),
 )
+
+AA_ACCUMULATE = sl.ShaderSpec(
+    name="hdribl_aa_accumulate",
+    sources=("aa_accumulate_frag.glsl",),
+    samplers=((0, "FLOAT_2D", "acc"), (1, "FLOAT_2D", "sample_hdr")),
+    push=(("FLOAT", "weight"),),
+)
+
+
+def aa_resolve_spec(k: int) -> sl.ShaderSpec:
+    """The k x k box resolve of supersampling (shaders/aa_resolve_frag.glsl)."""
+    return sl.ShaderSpec(name="hdribl_aa_resolve", sources=("aa_resolve_frag.glsl",),
+                         samplers=((0, "FLOAT_2D", "hdr_hi"),), defines=(("AA_FACTOR", int(k)),))
+
+
+def accumulation_key(frame: FrameData, aa) -> tuple:
+    """Everything the scene pass reads, as a hashable key: while it stays the same the viewport
+    adds jitter samples to its running mean instead of starting again (the view stands still)."""
+    cam = frame.camera
+    insts = tuple((i.mesh_key, np.asarray(i.matrix, np.float64).tobytes(), i.materials) for i in frame.instances)
+    meshes = tuple(sorted((k, m.version) for k, m in frame.meshes.items()))
+    return (np.asarray(cam.view, np.float64).tobytes(), np.asarray(cam.projection, np.float64).tobytes(),
+            int(cam.width), int(cam.height), frame.probe, insts, meshes, bool(frame.transparent_background), aa)
+
 
 OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n"
 
@@ -199,6 +227,10 @@ class Pipeline:
         self._meshes: dict[str, _MeshBatches] = {}
         self._size = None
         self._hdr = self._depth = self._fb = None
+        self._aa_targets: dict = {}  # name -> (size, texture, framebuffer), see _aa_target
+        self._accum_key = None  # accumulation_key of the running jitter mean
+        self._accum_count = 0  # jitter samples in that mean
+        self.hdr_texture = None  # the frame's scene-linear HDR after the AA resolve
         self._ubos: list = []  # ObjectBlock uniform buffers, one per instance, reused across frames
         self.mesh_uploads = 0
         _LIVE_PIPELINES.add(self)
@@ -211,6 +243,9 @@ class Pipeline:
         self._meshes.clear()
         self._size = None
         self._hdr = self._depth = self._fb = None
+        self._aa_targets.clear()
+        self._accum_key, self._accum_count = None, 0
+        self.hdr_texture = None
         self._ubos.clear()
         self.probes.clear()
 
@@ -224,6 +259,22 @@ class Pipeline:
             self._fb = gpu.types.GPUFrameBuffer(depth_slot=self._depth, color_slots=(self._hdr,))
             self._size = (w, h)
         return self._hdr, self._fb
+
+    def _aa_target(self, name: str, w: int, h: int, depth: bool = False):
+        """(texture, framebuffer) of the AA target ``name`` (RGBA32F, a depth buffer when
+        ``depth``), rebuilt only when its size changes."""
+        import gpu
+
+        hit = self._aa_targets.get(name)
+        if hit is None or hit[0] != (w, h):
+            tex = gpu.types.GPUTexture((w, h), format="RGBA32F")
+            # the depth texture is kept with the framebuffer: a GPUFrameBuffer holds no
+            # reference to its attachments, and a freed depth buffer tests against garbage
+            dep = gpu.types.GPUTexture((w, h), format="DEPTH_COMPONENT32F") if depth else None
+            fb = (gpu.types.GPUFrameBuffer(depth_slot=dep, color_slots=(tex,)) if depth
+                  else gpu.types.GPUFrameBuffer(color_slots=(tex,)))
+            hit = self._aa_targets[name] = ((w, h), tex, fb, dep)
+        return hit[1], hit[2]
 
     def _sync_meshes(self, frame: FrameData) -> None:
         for key, mesh in frame.meshes.items():
@@ -269,10 +320,11 @@ class Pipeline:
 
     # --- passes ---------------------------------------------------------------------------
     def _scene_pass(self, frame: FrameData, draws: list, blocks: dict, probe_defines: tuple,
-                    samplers: dict, fb, w: int, h: int) -> None:
+                    samplers: dict, fb, w: int, h: int, jitter=(0.0, 0.0)) -> None:
         """Background from the probe, then every draw with depth, into ``fb``. ``blocks``: the
         instances' ObjectBlocks (:meth:`_object_blocks`); ``samplers``: the probe's textures by
-        whether a shader reads the irradiance (GPUProbe.samplers)."""
+        whether a shader reads the irradiance (GPUProbe.samplers); ``jitter``: the sub-pixel
+        offset (dx, dy) of this pass, in pixels of ``w`` x ``h`` (core/antialias.py)."""
         import gpu
 
         # what the shaders read, prepared on the CPU first (matrices as numpy (4, 4): bind_inputs
@@ -280,13 +332,14 @@ class Pipeline:
         specs = [mesh_spec(mat, probe_defines) for _inst, _batch, mat in draws]
         bg_spec = replace(BACKGROUND, defines=BACKGROUND.defines + probe_defines)
         cam = frame.camera
-        vp = cam.projection @ cam.view
+        dx, dy = float(jitter[0]), float(jitter[1])
+        vp = core_aa.jitter_matrix(dx, dy, w, h) @ cam.projection @ cam.view
         if cam.is_orthographic:  # parallel rays: pass the view direction, w = 0
             cam_pos = list(-cam.view[2, :3] / np.linalg.norm(cam.view[2, :3])) + [0.0]
         else:
             cam_pos = list(cam.position) + [1.0]
         basis = np.zeros((4, 4))
-        basis[:3, :3] = cam.ray_basis()
+        basis[:3, :3] = core_aa.jitter_ray_basis(cam.ray_basis(), dx, dy, w, h)
         background = {"ray_basis": basis, "bg_alpha": 0.0 if frame.transparent_background else 1.0}
         bg, *shaders = [sl.shader(spec) for spec in [bg_spec] + specs]  # compiled once per process
 
@@ -311,9 +364,60 @@ class Pipeline:
             gpu.state.depth_mask_set(False)
 
     # --- frame ----------------------------------------------------------------------------
-    def render(self, frame: FrameData, read_hdr: bool = True, read_display: bool = True) -> FrameResult:
+    def _scene_aa(self, frame, draws, blocks, probe_defines, samplers, w: int, h: int, progressive: bool):
+        """The scene pass with the frame's anti-aliasing -> (HDR texture, stats['aa']).
+
+        NONE: one pass into the frame-size target. SUPERSAMPLE: one pass at k x the size
+        (k lowered until k w and k h fit the GPU's texture limit), then the k x k box resolve.
+        JITTER: one pass per sub-pixel offset (core/antialias.py jitter_offsets), averaged (running mean) into a ping-pong pair;
+        ``progressive`` (the viewport) adds one sample per call while accumulation_key stays
+        the same, and none once all are in (post only), so the view refines while it stands
+        still."""
+        aa = frame.aa.normalised()
+        if aa.mode == "SUPERSAMPLE":
+            k = core_aa.supersample_factor(aa.samples)
+            while k > 1 and k * max(w, h) > max_texture_size():
+                k -= 1
+            if k > 1:
+                hi, hi_fb = self._aa_target("ss", k * w, k * h, depth=True)
+                self._scene_pass(frame, draws, blocks, probe_defines, samplers, hi_fb, k * w, k * h)
+                out, out_fb = self._aa_target("resolved", w, h)
+                sl.draw_fullscreen(sl.shader(aa_resolve_spec(k)), out_fb, w, h,
+                                   lambda sh: sl.bind_inputs(sh, {"hdr_hi": hi}))
+                return out, {"mode": aa.mode, "samples": k * k, "accumulated": k * k, "converged": True}
+        if aa.mode != "JITTER":
+            hdr, fb = self._targets(w, h)
+            self._scene_pass(frame, draws, blocks, probe_defines, samplers, fb, w, h)
+            return hdr, {"mode": "NONE", "samples": 1, "accumulated": 1, "converged": True}
+        offsets = core_aa.jitter_offsets(aa.samples)
+        key = accumulation_key(frame, aa)
+        if key != self._accum_key or not progressive:
+            self._accum_key, self._accum_count = key, 0
+        todo = 1 if progressive else aa.samples
+        acc = sl.shader(AA_ACCUMULATE)
+        for _ in range(min(todo, aa.samples - self._accum_count)):
+            i = self._accum_count  # 0-based sample index; the mean lives in "mean{i % 2}"
+            if i == 0:  # sample 1 straight into the mean
+                _tex, fb = self._aa_target("mean0", w, h, depth=True)
+                self._scene_pass(frame, draws, blocks, probe_defines, samplers, fb, w, h, offsets[0])
+            else:
+                sample, sample_fb = self._aa_target("sample", w, h, depth=True)
+                self._scene_pass(frame, draws, blocks, probe_defines, samplers, sample_fb, w, h, offsets[i])
+                prev, _fb = self._aa_target(f"mean{(i - 1) % 2}", w, h, depth=True)
+                _tex, out_fb = self._aa_target(f"mean{i % 2}", w, h, depth=True)
+                sl.draw_fullscreen(acc, out_fb, w, h, lambda sh: sl.bind_inputs(
+                    sh, {"acc": prev, "sample_hdr": sample}, {"weight": 1.0 / (i + 1)}))
+            self._accum_count += 1
+        n = self._accum_count
+        mean, _fb = self._aa_target(f"mean{(n - 1) % 2}", w, h, depth=True)
+        return mean, {"mode": aa.mode, "samples": aa.samples, "accumulated": n, "converged": n >= aa.samples}
+
+    def render(self, frame: FrameData, read_hdr: bool = True, read_display: bool = True,
+               progressive: bool = False) -> FrameResult:
         """Render one frame: the passes below, in this order, each timed by one PassClock
-        (stats['pass_ms']; the post chain's own passes are in stats['post'])."""
+        (stats['pass_ms']; the post chain's own passes are in stats['post']). ``progressive``
+        (the viewport): JITTER adds one sample per call while the view stands still
+        (:meth:`_scene_aa`; stats['aa']['converged'] says when all are in)."""
         clock = PassClock()
         w, h = int(frame.camera.width), int(frame.camera.height)
         check_camera(frame.camera)
@@ -327,9 +431,9 @@ class Pipeline:
             if needs_irradiance:
                 probe.ensure_irradiance(frame.probe.irradiance)
             samplers = {False: probe.samplers(), True: probe.samplers(True) if needs_irradiance else None}
-        with clock("scene"):  # background, then meshes with depth -> HDR (RGBA32F)
-            hdr, fb = self._targets(w, h)
-            self._scene_pass(frame, draws, blocks, probe.defines, samplers, fb, w, h)
+        with clock("scene"):  # background, then meshes with depth, anti-aliased -> HDR (RGBA32F)
+            hdr, aa_stats = self._scene_aa(frame, draws, blocks, probe.defines, samplers, w, h, progressive)
+            self.hdr_texture = hdr
         with clock("post"):  # exposure, bloom, vignette, tone mapping -> display (gpu/post.py)
             display, post_stats = self.post.run(hdr, frame.post, frame.dt)
             self.display_texture = display
@@ -337,6 +441,6 @@ class Pipeline:
             hdr_np = sl.read_texture(hdr) if read_hdr else None
             disp_np = sl.read_texture(display) if read_display else None
         stats = {"pass_ms": clock.ms, "exposure": post_stats.exposure, "probe": probe.info,
-                 "post": post_stats.as_dict()}
+                 "post": post_stats.as_dict(), "aa": aa_stats}
         return FrameResult(hdr=hdr_np, display=disp_np, stats=stats, camera=frame.camera,
                            irradiance_error=probe.irradiance_error if needs_irradiance else None)

@@ -158,6 +158,20 @@ class RENDER_PT_hdribl_vignette(_EffectPanel, bpy.types.Panel):
     fields = ("vignette_strength", "vignette_radius", "vignette_softness")
 
 
+class RENDER_PT_hdribl_antialiasing(HDRIBLPanel, bpy.types.Panel):
+    bl_label = "Anti-Aliasing"
+    bl_context = "render"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hdribl
+        layout.prop(s, "aa_mode")
+        if s.aa_mode != "NONE":
+            layout.prop(s, "aa_samples")
+
+
 class RENDER_PT_hdribl_performance(HDRIBLPanel, bpy.types.Panel):
     bl_label = "Performance"
     bl_context = "render"
@@ -190,7 +204,7 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
 
 
 classes = (WORLD_PT_hdribl_probe, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
-           RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
+           RENDER_PT_hdribl_antialiasing, RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
 
 
 def register():
