@@ -326,13 +326,13 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         name="Anti-Aliasing",
         description="How edges are smoothed (in scene-linear HDR, before the exposure and tone mapping)",
         items=AA_MODES,
-        default="JITTER",
+        default="SUPERSAMPLE",
         update=_tag_redraw,
     )
     aa_samples: IntProperty(
         name="Samples",
         description="Samples per pixel (supersampling uses the largest square grid not above it: 4 = 2 x 2, 9 = 3 x 3)",
-        default=4,
+        default=9,
         min=1,
         max=64,
         soft_max=16,

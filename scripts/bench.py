@@ -305,10 +305,12 @@ def eevee_baseline(ctx):
                 if last is not None else None)
 
 
-# probe cases (cube storage formats, irradiance, caching) and sweeps of the user-facing quality
-# knobs (cube size, irradiance method, bloom taps/levels): importing them registers their cases
+# probe cases (cube storage formats, irradiance, caching), sweeps of the user-facing quality
+# knobs (cube size, irradiance method, bloom taps/levels) and anti-aliasing: importing them
+# registers their cases
 import bench_probe  # noqa: E402, F401
 import bench_knobs  # noqa: E402, F401
+import bench_aa  # noqa: E402, F401  (anti-aliasing: time vs error against a 4 x 4 reference)
 
 
 def main(argv=None) -> int:

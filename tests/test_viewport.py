@@ -26,6 +26,9 @@ def _scene(hdri):
     scene.world.hdribl.probe = hdri
     scene.world.hdribl.cube_size = 128
     s = scene.hdribl
+    # AA off: the hand-written matrices below differ from render_camera's by float rounding, and
+    # with AA that flips whole sub-samples at edges (viewport vs final with AA: tests/test_aa.py)
+    s.aa_mode = "NONE"
     # the full look: automatic exposure (percentile key), bloom, vignette, Reinhard
     s.exposure_mode, s.exposure, s.tonemap = "AUTO", 0.5, "REINHARD_RGB"
     s.use_bloom = s.use_vignette = True

@@ -89,18 +89,21 @@ def jitter_offsets(n: int) -> np.ndarray:
 
 
 def jitter_matrix(dx: float, dy: float, width: int, height: int) -> np.ndarray:
-    """Clip-space translation by (dx, dy) pixels: J with clip' = J clip. NDC x = clip x / w
-    moves by 2 dx / width when clip x gains (2 dx / width) w, so J[0, 3] = 2 dx / width
-    (and J[1, 3] = 2 dy / height): one matrix for perspective and orthographic cameras."""
+    """Clip-space translation J (clip' = J clip) that makes each pixel sample the scene at its
+    centre + (dx, dy) pixels: the image must move by -(dx, dy), so NDC x = clip x / w moves by
+    -2 dx / width, i.e. clip x gains -(2 dx / width) w: J[0, 3] = -2 dx / width (and J[1, 3] =
+    -2 dy / height); one matrix for perspective and orthographic cameras. (The background's
+    rays move the other way, :func:`jitter_ray_basis`: there the offset is added to the pixel's
+    NDC; both sample the same point.)"""
     j = np.eye(4)
-    j[0, 3] = 2.0 * dx / width
-    j[1, 3] = 2.0 * dy / height
+    j[0, 3] = -2.0 * dx / width
+    j[1, 3] = -2.0 * dy / height
     return j
 
 
 def jitter_ray_basis(basis: np.ndarray, dx: float, dy: float, width: int, height: int) -> np.ndarray:
     """The background pass's ray basis B (CameraData.ray_basis: ray through NDC (x, y) along
-    B (x, y, 1)) for a frame jittered by (dx, dy) pixels: B (x + ox, y + oy, 1) = B S (x, y, 1)
+    B (x, y, 1)) for pixels that sample at their centre + (dx, dy) pixels: B (x + ox, y + oy, 1) = B S (x, y, 1)
     with S the shear [[1, 0, ox], [0, 1, oy], [0, 0, 1]], ox = 2 dx / width, oy = 2 dy / height."""
     s = np.eye(3)
     s[0, 2] = 2.0 * dx / width
@@ -111,9 +114,9 @@ def jitter_ray_basis(basis: np.ndarray, dx: float, dy: float, width: int, height
 def box_resolve(img: np.ndarray, k: int) -> np.ndarray:
     """fp64 k x k box average of an (k h, k w, c) image -> (h, w, c): the supersampling resolve,
     and how the tests build the 4 x 4 reference from a 4x render."""
-    a = np.asarray(img, np.float64)
+    a = np.asarray(img)  # summed in fp64 without an fp64 copy of a (7680 x 4320 in the bench)
     h, w = a.shape[0] // k, a.shape[1] // k
-    return a[:h * k, :w * k].reshape(h, k, w, k, -1).mean(axis=(1, 3))
+    return a[:h * k, :w * k].reshape(h, k, w, k, -1).mean(axis=(1, 3), dtype=np.float64)
 
 
 def karis_resolve(img: np.ndarray, k: int) -> np.ndarray:

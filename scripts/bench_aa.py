@@ -1,0 +1,96 @@
+"""Bench cases of geometry anti-aliasing (core/antialias.py): frame time against error versus
+a 4 x 4 supersampled reference, for each AA mode and sample count.
+
+The scene is the issue's: a mirror sphere under the bundled 'forest' HDRI (radiance cube 1024,
+the default), the default post chain (automatic exposure, bloom, Reinhard). The reference is
+the same engine with AA off at 4 x the size, box-filtered 4 x 4 in numpy (fp64): no AA code
+of the pipeline makes it. The error is the mean absolute error of the scene-linear HDR image
+relative to the reference's mean (core/antialias.py relative_error). Imported by bench.py.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TESTS = os.path.join(os.path.dirname(HERE), "tests")
+if TESTS not in sys.path:
+    sys.path.insert(0, TESTS)  # tests/geometry.py: the analytic UV sphere
+
+import numpy as np  # noqa: E402
+
+from bench_lib import case  # noqa: E402
+
+AA_ROWS = (("NONE", 1), ("SUPERSAMPLE", 4), ("SUPERSAMPLE", 9), ("SUPERSAMPLE", 16),
+           ("JITTER", 2), ("JITTER", 4), ("JITTER", 8), ("JITTER", 16))
+
+
+def mirror_sphere_frame(width: int, height: int, aa=None, cube_size: int = 1024, post=None):
+    """FrameData of the AA scene: a mirror sphere (radius 1, 128 x 64 segments) seen from 4
+    units under 'forest', vertical field of view 40 degrees."""
+    import bpy
+
+    from geometry import uv_sphere
+    from hdribl_addon.core.antialias import AASettings
+    from hdribl_addon.core.post_settings import PostSettings
+    from hdribl_addon.core.scene_data import (CameraData, FrameData, InstanceData, MaterialData, ProbeRequest,
+                                              look_at_view, perspective_matrix)
+
+    forest = os.path.join(bpy.utils.system_resource("DATAFILES", path="studiolights/world"), "forest.exr")
+    sphere = uv_sphere(128, 64)
+    cam = CameraData(view=look_at_view((0.0, -4.0, 0.0), (0.0, 0.0, 0.0)),
+                     projection=perspective_matrix(np.radians(40.0), width / height, 0.05, 100.0),
+                     width=width, height=height)
+    return FrameData(camera=cam, probe=ProbeRequest(path=forest, cube_size=cube_size),
+                     post=post if post is not None else PostSettings(),
+                     meshes={sphere.key: sphere},
+                     instances=[InstanceData(sphere.key, np.eye(4), (MaterialData("MIRROR"),))],
+                     aa=aa if aa is not None else AASettings())
+
+
+def reference(pipe, width: int, height: int, cube_size: int = 1024) -> np.ndarray:
+    """The 4 x 4 supersampled reference: AA off at 4 x the size, box-filtered in numpy."""
+    from hdribl_addon.core.antialias import box_resolve
+
+    hi = pipe.render(mirror_sphere_frame(4 * width, 4 * height, cube_size=cube_size), read_display=False).hdr
+    return box_resolve(hi, 4)
+
+
+def _reinhard(img, exposure):
+    c = np.maximum(np.asarray(img, np.float64)[..., :3] * exposure, 0.0)
+    return c / (1.0 + c)
+
+
+@case("aa")
+def aa(ctx):
+    """Each AA mode and sample count at the bench size: full frame ms (scene + post + display
+    read-back), ms over AA off, HDR error vs the 4 x 4 reference; and the Karis-weighted
+    (1 / (1 + luma)) resolve of the 2 x 2 supersampled image against the plain box resolve,
+    in HDR and after Reinhard at the frame's exposure."""
+    from hdribl_addon.core import antialias as core_aa
+    from hdribl_addon.core.antialias import AASettings
+    from hdribl_addon.gpu import shader_lib as sl
+    from hdribl_addon.gpu.pipeline import Pipeline
+
+    w, h = ctx.width, ctx.height
+    ref = reference(Pipeline(), w, h)
+    rows, base_ms = {}, None
+    karis = {}
+    for mode, n in AA_ROWS:
+        pipe = Pipeline()
+        frame = mirror_sphere_frame(w, h, AASettings(mode, n))
+        ms, res = ctx.time(lambda: pipe.render(frame, read_hdr=False, read_display=True))
+        hdr = sl.read_texture(pipe.hdr_texture)
+        base_ms = ms if mode == "NONE" else base_ms
+        rows[f"{mode}_{n}"] = dict(ms=round(ms, 1), over_none=round(ms / base_ms, 2),
+                                   scene_ms=round(res.stats["pass_ms"]["scene"], 1),
+                                   err=round(core_aa.relative_error(hdr, ref), 4))
+        if (mode, n) == ("SUPERSAMPLE", 4):
+            hi = sl.read_texture(pipe._aa_targets["ss"][1])
+            e = res.stats["exposure"]
+            box, kar = core_aa.box_resolve(hi, 2), core_aa.karis_resolve(hi, 2)
+            karis = dict(box_err=core_aa.relative_error(box, ref), karis_err=core_aa.relative_error(kar, ref),
+                         box_display_err=core_aa.relative_error(_reinhard(box, e), _reinhard(ref, e)),
+                         karis_display_err=core_aa.relative_error(_reinhard(kar, e), _reinhard(ref, e)))
+        pipe.release()
+    return dict(ms=rows["NONE_1"]["ms"], ref_ms=None, rows=rows, karis_2x2=karis)

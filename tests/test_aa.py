@@ -1,0 +1,251 @@
+"""Geometry anti-aliasing (core/antialias.py, gpu/pipeline.py _scene_aa).
+
+The scene of issue 12: a mirror sphere under 'forest' at 96 x 96. The reference is the same
+engine with AA off at 4 x the size (384 x 384), box-filtered 4 x 4 here in numpy; no AA code
+of the pipeline makes it (core.antialias.box_resolve is 3 lines of numpy reshape + mean, and
+the resolve shader it mirrors is tested against it below). The error is the mean absolute
+error of the scene-linear HDR relative to the reference's mean.
+"""
+from __future__ import annotations
+
+import math
+import os
+from types import SimpleNamespace
+
+import bpy
+import numpy as np
+import pytest
+
+from geometry import uv_sphere
+from hdribl_addon.core import antialias as core_aa
+from hdribl_addon.core.antialias import AASettings
+from hdribl_addon.core.post_settings import PostSettings
+from hdribl_addon.core.scene_data import (CameraData, FrameData, InstanceData, MaterialData, ProbeRequest,
+                                          look_at_view, perspective_matrix)
+
+N = 96
+CUBE = 256
+POST = PostSettings(exposure_mode="MANUAL", tonemap="NONE", use_bloom=False)
+SPHERE = uv_sphere(128, 64)
+
+
+def _frame(path, n, aa=AASettings(), eye=(0.0, -4.0, 0.0)):
+    cam = CameraData(view=look_at_view(eye, (0.0, 0.0, 0.0)),
+                     projection=perspective_matrix(np.radians(40.0), 1.0, 0.05, 100.0), width=n, height=n)
+    return FrameData(camera=cam, probe=ProbeRequest(path=path, cube_size=CUBE), post=POST,
+                     meshes={SPHERE.key: SPHERE},
+                     instances=[InstanceData(SPHERE.key, np.eye(4), (MaterialData("MIRROR"),))], aa=aa)
+
+
+@pytest.fixture(scope="module")
+def forest(bundled_hdris):
+    return [p for p in bundled_hdris if os.path.basename(p) == "forest.exr"][0]
+
+
+# --- pure maths --------------------------------------------------------------------------------
+def test_offsets_are_stratified_and_match_the_supersampling_grid():
+    for k in (2, 3, 4):
+        got = core_aa.jitter_offsets(k * k)
+        grid = sorted(((i + 0.5) / k - 0.5, (j + 0.5) / k - 0.5) for i in range(k) for j in range(k))
+        # k x k = the SUPERSAMPLE positions
+        assert np.abs(np.array(sorted(map(tuple, got))) - np.array(grid)).max() < 1e-12
+    for n in (2, 3, 5, 8):
+        got = core_aa.jitter_offsets(n)
+        assert len({tuple(p) for p in got}) == n and np.abs(got).max() < 0.5
+    # the first of 2 x 2 is one cell, the second the diagonal opposite one (farthest point)
+    o = core_aa.jitter_offsets(4)
+    assert np.abs(o[1] - o[0]).tolist() == [0.5, 0.5]
+    assert core_aa.supersample_factor(8) == 2 and core_aa.supersample_factor(9) == 3
+    assert AASettings("SUPERSAMPLE", 3).normalised() == AASettings("NONE", 1)
+    assert AASettings("BOGUS", 9).normalised() == AASettings("NONE", 1)
+    assert AASettings("JITTER", 999).normalised().samples == core_aa.MAX_SAMPLES
+
+
+def test_jitter_matrix_moves_ndc_against_the_offset():
+    """To sample at the pixel centre + (dx, dy), a point's NDC moves by -(2 dx / w, 2 dy / h),
+    for a perspective and an orthographic camera; the background ray of NDC (x, y) becomes the
+    unjittered ray of (x + 2 dx / w, y + 2 dy / h), the same scene point."""
+    proj = perspective_matrix(np.radians(50.0), 1.5, 0.1, 100.0)
+    ortho = np.array([[0.5, 0, 0, 0], [0, 0.75, 0, 0], [0, 0, -0.02, -1.0], [0, 0, 0, 1.0]])
+    p = np.array([0.3, -0.2, -5.0, 1.0])
+    for m in (proj, ortho):
+        a = m @ p
+        b = core_aa.jitter_matrix(0.25, -0.4, 120, 80) @ m @ p
+        assert (b[:2] / b[3] - a[:2] / a[3]) == pytest.approx([-2 * 0.25 / 120, 2 * 0.4 / 80], abs=1e-12)
+    basis = np.arange(9.0).reshape(3, 3) + np.eye(3)
+    got = core_aa.jitter_ray_basis(basis, 0.25, -0.4, 120, 80) @ np.array([0.1, 0.2, 1.0])
+    assert got == pytest.approx(basis @ np.array([0.1 + 2 * 0.25 / 120, 0.2 - 2 * 0.4 / 80, 1.0]), abs=1e-12)
+
+
+def test_box_resolve_and_accumulate_by_hand():
+    img = np.arange(4 * 6 * 1, dtype=np.float64).reshape(4, 6, 1)
+    assert core_aa.box_resolve(img, 2)[0, 0, 0] == (0 + 1 + 6 + 7) / 4
+    mean = None
+    for i, s in enumerate((2.0, 4.0, 9.0), 1):
+        mean = core_aa.accumulate(mean, np.array([s]), i)
+    assert mean[0] == pytest.approx(5.0)
+
+
+# --- GPU: error against the 4 x 4 reference ----------------------------------------------------
+MODES = (("SUPERSAMPLE", 4), ("SUPERSAMPLE", 9), ("SUPERSAMPLE", 16), ("JITTER", 2), ("JITTER", 4),
+         ("JITTER", 8), ("JITTER", 16))
+# measured error / AA-off error on llvmpipe (Blender 5.0; AA off: 0.240), and the bound asserted
+# (about 1.3 x the measured ratio, never above 0.8: every mode must clearly help)
+RATIO_BOUND = {("SUPERSAMPLE", 4): 0.55,  # measured 0.40 (0.0968)
+               ("SUPERSAMPLE", 9): 0.25,  # measured 0.16 (0.0390); the default
+               ("SUPERSAMPLE", 16): 0.01,  # measured 0.0000: the reference's own sample positions
+               ("JITTER", 2): 0.80,  # measured 0.64 (0.1540)
+               ("JITTER", 4): 0.55,  # measured 0.40 (0.0968): the 2 x 2 positions
+               ("JITTER", 8): 0.35,  # measured 0.27 (0.0641)
+               ("JITTER", 16): 0.01}  # measured 0.0000: the reference's own sample positions
+
+
+def _errors(forest):
+    from hdribl_addon.gpu.pipeline import Pipeline
+
+    pipe = Pipeline()
+    ref = core_aa.box_resolve(pipe.render(_frame(forest, 4 * N), read_display=False).hdr, 4)
+    out = {("NONE", 1): core_aa.relative_error(pipe.render(_frame(forest, N), read_display=False).hdr, ref)}
+    stats = {}
+    for mode, n in MODES:
+        res = pipe.render(_frame(forest, N, AASettings(mode, n)), read_display=False)
+        out[(mode, n)] = core_aa.relative_error(res.hdr, ref)
+        stats[(mode, n)] = res.stats["aa"]
+    return out, stats
+
+
+def test_every_mode_lowers_the_error_against_the_4x4_reference(gpu_run, forest, addon):
+    err, stats = gpu_run(_errors, forest)
+    base = err[("NONE", 1)]
+    assert 0.20 < base < 0.30, base  # the issue's "25 %" (measured 0.240 here, cube 256)
+    for key, bound in RATIO_BOUND.items():
+        assert err[key] / base < bound, (key, err[key], base)
+        assert stats[key]["converged"] and stats[key]["mode"] == key[0]
+    # the default of scene.hdribl meets the issue's aim of <= 0.35 x
+    from hdribl_addon.properties import HDRIBL_SceneSettings
+
+    props = HDRIBL_SceneSettings.bl_rna.properties
+    default = (props["aa_mode"].default, props["aa_samples"].default)
+    assert default == ("SUPERSAMPLE", 9)
+    assert err[default] / base <= 0.35
+
+
+# --- GPU: each mode against its own definition -------------------------------------------------
+def _by_definition(forest):
+    """(SUPERSAMPLE 4, its 2x hi-res pass, JITTER 3, an AA-off render at 2 x the size)."""
+    from hdribl_addon.gpu import shader_lib as sl
+    from hdribl_addon.gpu.pipeline import Pipeline
+
+    pipe = Pipeline()
+    ss = pipe.render(_frame(forest, N, AASettings("SUPERSAMPLE", 4)), read_display=False).hdr
+    hi = sl.read_texture(pipe._aa_targets["ss"][1])
+    jit = pipe.render(_frame(forest, N, AASettings("JITTER", 3)), read_display=False).hdr
+    plain2x = pipe.render(_frame(forest, 2 * N), read_display=False).hdr
+    return ss, hi, jit, plain2x
+
+
+def test_resolve_and_jitter_match_their_definitions(gpu_run, forest):
+    ss, hi, jit, plain2x = gpu_run(_by_definition, forest)
+    # the resolve shader is the box average of the supersampled pass (float32 sums of 4 values:
+    # measured max 1.9e-8 relative to the peak; bound 1e-5)
+    assert np.abs(ss - core_aa.box_resolve(hi, 2)).max() < 1e-5 * np.abs(hi).max()
+    # JITTER 3: the mean of the 3 sub-pixel positions, taken here from an AA-off render at 2 x
+    # (cell (i, j) of pixel (x, y) = texel (2 y + j, 2 x + i), rows bottom-up, +dy = up): a wrong
+    # sign, scale or order of the offsets moves them to other cells
+    cells = [(int(round((dx + 0.25) * 2)), int(round((dy + 0.25) * 2))) for dx, dy in core_aa.jitter_offsets(3)]
+    want = np.mean([plain2x[j::2, i::2] for i, j in cells], axis=0)
+    rel = core_aa.relative_error(jit, want)
+    # measured 8.1e-6: the jittered 1x and the plain 2x rasterisations round vertices differently,
+    # which flips a rare edge sample; bound 2e-4. The cells mirrored give 0.18 (next assert)
+    assert rel < 2e-4, rel
+    wrong = np.mean([plain2x[j::2, i::2] for i, j in [(1 - c[0], 1 - c[1]) for c in cells]], axis=0)
+    assert core_aa.relative_error(jit, wrong) > 10 * rel  # the test can tell the cells apart
+
+
+# --- a constant probe stays constant -----------------------------------------------------------
+def _constant(path):
+    from hdribl_addon.gpu.pipeline import Pipeline
+
+    pipe = Pipeline()
+    return {aa: pipe.render(_frame(path, 48, AASettings(*aa)), read_display=False).hdr
+            for aa in (("NONE", 1), ("SUPERSAMPLE", 4), ("SUPERSAMPLE", 9), ("JITTER", 3), ("JITTER", 8))}
+
+
+def test_constant_probe_stays_constant_with_any_aa(gpu_run, tmp_path):
+    """A mirror sphere in a constant world reflects the constant: every pixel, background and
+    sphere, edges included, is c with alpha 1, whatever the AA (a wrong resolve normalisation
+    or accumulation weight would scale the edges or the whole frame)."""
+    from test_hard_inputs import write_image
+
+    c = 2.5
+    path = str(tmp_path / "constant.exr")
+    write_image(path, np.full((16, 32, 3), c, np.float32))
+    for aa, img in gpu_run(_constant, path).items():
+        # measured 0 (every sample is exactly c); bound 1e-5 for float32 running means
+        assert np.abs(img[..., :3] - c).max() < 1e-5 * c, aa
+        assert np.abs(img[..., 3] - 1.0).max() < 1e-6, aa
+
+
+# --- viewport and final render agree with AA on -------------------------------------------------
+def _scene(hdri, mode, samples):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -5.0, 0.5), (math.radians(85), 0.0, 0.0)
+    scene.camera = cam
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, location=(-1.1, 0, 0))
+    bpy.ops.mesh.primitive_monkey_add(location=(1.1, 0, 0))
+    scene.render.engine = "HDRIBL"
+    scene.render.resolution_x, scene.render.resolution_y = 64, 40
+    scene.render.resolution_percentage = 100
+    scene.world = bpy.data.worlds.new("World")
+    scene.world.hdribl.probe = hdri
+    scene.world.hdribl.cube_size = 64
+    scene.hdribl.aa_mode, scene.hdribl.aa_samples = mode, samples
+    return scene
+
+
+def _viewport(region, w, h, draws, move):
+    from hdribl_addon.engine import ViewportSession
+    from hdribl_addon.gpu import shader_lib as sl
+
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    session = ViewportSession()
+    seen = []
+    for i in range(draws):
+        _tex, stats = session.draw(depsgraph, region, w, h, now=0.1 * i)
+        seen.append(dict(stats["aa"]))
+    hdr = sl.read_texture(session.pipeline.hdr_texture)
+    moved = SimpleNamespace(view_matrix=move, window_matrix=region.window_matrix)
+    _tex, stats = session.draw(depsgraph, moved, w, h, now=0.1 * draws)
+    return hdr, seen, dict(stats["aa"])
+
+
+@pytest.mark.parametrize("mode,samples", [("JITTER", 4), ("SUPERSAMPLE", 9)])
+def test_viewport_and_final_render_agree_with_aa(addon, gpu_run, forest, mode, samples):
+    """The viewport refines JITTER one sample per redraw while the view stands still and then
+    equals the final render, which takes every sample in one frame; a moved view starts again."""
+    from mathutils import Matrix
+
+    from hdribl_addon import frames
+    from hdribl_addon import scene as bridge
+
+    scene = _scene(forest, mode, samples)
+    frames.capture_images(True)
+    bpy.ops.render.render()
+    last = frames.of_scene(scene).last
+    assert last.stats["aa"]["mode"] == mode and last.stats["aa"]["converged"]
+    cam = bridge.render_camera(bpy.context.evaluated_depsgraph_get(), 64, 40)
+    region = SimpleNamespace(view_matrix=Matrix(cam.view.tolist()), window_matrix=Matrix(cam.projection.tolist()))
+    moved = Matrix(cam.view.tolist()) @ Matrix.Translation((0.05, 0.0, 0.0))
+    draws = samples if mode == "JITTER" else 1
+    hdr, seen, after_move = gpu_run(_viewport, region, 64, 40, draws + 1, moved)
+    if mode == "JITTER":
+        assert [s["accumulated"] for s in seen] == list(range(1, samples + 1)) + [samples]
+        assert [s["converged"] for s in seen] == [False] * (samples - 1) + [True, True]
+        assert after_move["accumulated"] == 1 and not after_move["converged"]
+    else:
+        assert all(s["converged"] for s in seen) and after_move["converged"]
+    # the same arithmetic in the same order: measured 0 difference; bound 1e-6 of the peak
+    assert np.abs(hdr - last.hdr).max() <= 1e-6 * np.abs(last.hdr).max()
