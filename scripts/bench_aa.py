@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 
 from bench_lib import case  # noqa: E402
 
+SMALL = 96  # the issue's (and tests/test_aa.py's) 96 x 96 frame, for a second error column
 AA_ROWS = (("NONE", 1), ("SUPERSAMPLE", 4), ("SUPERSAMPLE", 9), ("SUPERSAMPLE", 16),
            ("JITTER", 2), ("JITTER", 4), ("JITTER", 8), ("JITTER", 16))
 
@@ -64,7 +65,8 @@ def _reinhard(img, exposure):
 @case("aa")
 def aa(ctx):
     """Each AA mode and sample count at the bench size: full frame ms (scene + post + display
-    read-back), ms over AA off, HDR error vs the 4 x 4 reference; and the Karis-weighted
+    read-back), ms over AA off, HDR error vs the 4 x 4 reference (err; err_96: the same at
+    96 x 96, where edges are a larger share of the frame); and the Karis-weighted
     (1 / (1 + luma)) resolve of the 2 x 2 supersampled image against the plain box resolve,
     in HDR and after Reinhard at the frame's exposure."""
     from hdribl_addon.core import antialias as core_aa
@@ -74,6 +76,7 @@ def aa(ctx):
 
     w, h = ctx.width, ctx.height
     ref = reference(Pipeline(), w, h)
+    ref96 = reference(Pipeline(), SMALL, SMALL)  # the tests' size: edges are a larger share there
     rows, base_ms = {}, None
     karis = {}
     for mode, n in AA_ROWS:
@@ -83,8 +86,8 @@ def aa(ctx):
         hdr = sl.read_texture(pipe.hdr_texture)
         base_ms = ms if mode == "NONE" else base_ms
         rows[f"{mode}_{n}"] = dict(ms=round(ms, 1), over_none=round(ms / base_ms, 2),
-                                   scene_ms=round(res.stats["pass_ms"]["scene"], 1),
-                                   err=round(core_aa.relative_error(hdr, ref), 4))
+                                   err=round(core_aa.relative_error(hdr, ref), 4),
+                                   err_96=None)
         if (mode, n) == ("SUPERSAMPLE", 4):
             hi = sl.read_texture(pipe._aa_targets["ss"][1])
             e = res.stats["exposure"]
@@ -92,5 +95,7 @@ def aa(ctx):
             karis = dict(box_err=core_aa.relative_error(box, ref), karis_err=core_aa.relative_error(kar, ref),
                          box_display_err=core_aa.relative_error(_reinhard(box, e), _reinhard(ref, e)),
                          karis_display_err=core_aa.relative_error(_reinhard(kar, e), _reinhard(ref, e)))
-        pipe.release()
+        small = pipe.render(mirror_sphere_frame(SMALL, SMALL, AASettings(mode, n)), read_display=False).hdr
+        rows[f"{mode}_{n}"]["err_96"] = round(core_aa.relative_error(small, ref96), 4)
+        del pipe  # its targets; the probe cache (shared) keeps the cube for the next row
     return dict(ms=rows["NONE_1"]["ms"], ref_ms=None, rows=rows, karis_2x2=karis)

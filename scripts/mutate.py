@@ -175,6 +175,27 @@ MUTANTS = [
            "        data = dataclasses.replace(data, post=dataclasses.replace(data.post, use_bloom=False,"
            " exposure_mode='MANUAL'))\n", ("tests/test_viewport.py",),
            "the viewport leaves out bloom and automatic exposure"),
+    # --- anti-aliasing (core/antialias.py, gpu/pipeline.py _scene_aa) ------------------------------
+    Mutant("aa_resolve_divides_by_k", S + "aa_resolve_frag.glsl",
+           "out_color = sum / float(AA_FACTOR * AA_FACTOR);", "out_color = sum / float(AA_FACTOR);",
+           ("tests/test_aa.py",), "supersampling resolve normalised by k instead of k x k"),
+    Mutant("aa_jitter_geometry_with_the_offset", A + "core/antialias.py",
+           "j[0, 3] = -2.0 * dx / width", "j[0, 3] = 2.0 * dx / width", ("tests/test_aa.py",),
+           "jittered geometry moved with the sample offset, not against it (x only)"),
+    Mutant("aa_jitter_half_pixel_scale", A + "core/antialias.py",
+           "    s[0, 2] = 2.0 * dx / width\n    s[1, 2] = 2.0 * dy / height",
+           "    s[0, 2] = dx / width\n    s[1, 2] = dy / height", ("tests/test_aa.py",),
+           "background rays jittered by half the offset (pixels vs NDC units)"),
+    Mutant("aa_accumulate_weight_off_by_one", A + "gpu/pipeline.py",
+           '{"weight": 1.0 / (i + 1)}', '{"weight": 1.0 / (i + 2)}', ("tests/test_aa.py",),
+           "running mean with the weight of the next sample"),
+    Mutant("aa_viewport_never_restarts", A + "gpu/pipeline.py",
+           "if key != self._accum_key or not progressive:", "if not progressive:", ("tests/test_aa.py",),
+           "the viewport keeps accumulating after the view moved"),
+    Mutant("aa_supersample_factor_rounds_up", A + "core/antialias.py",
+           "return int(min(max(math.isqrt(max(int(samples), 1)), 1), MAX_FACTOR))",
+           "return int(min(max(math.isqrt(max(int(samples), 1) - 1) + 1, 1), MAX_FACTOR))", ("tests/test_aa.py",),
+           "k x k grid rounded up (8 samples -> 3 x 3)"),
 ]
 
 
