@@ -322,6 +322,8 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         update=_tag_redraw,
     )
     # --- geometry anti-aliasing (core/antialias.py; README: Anti-aliasing) --------------------
+    # default 2 x 2 supersampling: the best quality whose 1080p frame stays within 2 x the time
+    # of AA off on llvmpipe (scripts/bench.py case aa: 1.68 x CPU time; 3 x 3 costs 3.1 x)
     aa_mode: EnumProperty(
         name="Anti-Aliasing",
         description="How edges are smoothed (in scene-linear HDR, before the exposure and tone mapping)",
@@ -332,7 +334,7 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     aa_samples: IntProperty(
         name="Samples",
         description="Samples per pixel (supersampling uses the largest square grid not above it: 4 = 2 x 2, 9 = 3 x 3)",
-        default=9,
+        default=4,
         min=1,
         max=64,
         soft_max=16,

@@ -1,5 +1,5 @@
 """docs/aa_crop.png: the mirror sphere of tests/test_aa.py ('forest', 96 x 96, AA off, then the
-default 3 x 3 supersampling, then the 4 x 4 reference), each tone-mapped at the reference's
+default 2 x 2 supersampling, then the 4 x 4 reference), each tone-mapped at the reference's
 exposure and enlarged 4 x with nearest-neighbour pixels, side by side.
 
     python scripts/aa_crop.py [--output docs/aa_crop.png]
@@ -26,7 +26,7 @@ def images():
     pipe = Pipeline()
     n = 96
     off = pipe.render(bench_aa.mirror_sphere_frame(n, n, AASettings(), cube_size=256), read_display=False).hdr
-    ss = pipe.render(bench_aa.mirror_sphere_frame(n, n, AASettings("SUPERSAMPLE", 9), cube_size=256),
+    ss = pipe.render(bench_aa.mirror_sphere_frame(n, n, AASettings("SUPERSAMPLE", 4), cube_size=256),
                      read_display=False).hdr
     ref = bench_aa.reference(pipe, n, n, cube_size=256)
     return off, ss, ref

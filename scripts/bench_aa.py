@@ -62,13 +62,27 @@ def _reinhard(img, exposure):
     return c / (1.0 + c)
 
 
+def _timed(fn):
+    """(wall ms, process CPU ms over all threads) of one ``fn()``. llvmpipe renders on one
+    thread per core, so the CPU time is about cores x the wall time of an idle machine and
+    barely moves when other processes share the cores; the wall time does."""
+    import time
+
+    t, c = time.perf_counter(), time.process_time()
+    fn()
+    return (time.perf_counter() - t) * 1e3, (time.process_time() - c) * 1e3
+
+
 @case("aa")
 def aa(ctx):
-    """Each AA mode and sample count at the bench size: full frame ms (scene + post + display
-    read-back), ms over AA off, HDR error vs the 4 x 4 reference (err; err_96: the same at
-    96 x 96, where edges are a larger share of the frame); and the Karis-weighted
-    (1 / (1 + luma)) resolve of the 2 x 2 supersampled image against the plain box resolve,
-    in HDR and after Reinhard at the frame's exposure."""
+    """Each AA mode and sample count at the bench size: full frame time (scene + post + display
+    read-back; wall and process CPU ms, medians of ``--repeat`` rounds that run every row once,
+    so load from other processes hits all rows alike), time over AA off, HDR error vs the
+    4 x 4 reference (err; err_96: the same at 96 x 96, where edges are a larger share of the
+    frame); and the Karis-weighted (1 / (1 + luma)) resolve of the 2 x 2 supersampled image
+    against the plain box resolve, in HDR and after Reinhard at the frame's exposure."""
+    import statistics
+
     from hdribl_addon.core import antialias as core_aa
     from hdribl_addon.core.antialias import AASettings
     from hdribl_addon.gpu import shader_lib as sl
@@ -77,17 +91,11 @@ def aa(ctx):
     w, h = ctx.width, ctx.height
     ref = reference(Pipeline(), w, h)
     ref96 = reference(Pipeline(), SMALL, SMALL)  # the tests' size: edges are a larger share there
-    rows, base_ms = {}, None
-    karis = {}
-    for mode, n in AA_ROWS:
+    rows, karis = {}, {}
+    for mode, n in AA_ROWS:  # errors, and one warm-up frame per row
         pipe = Pipeline()
-        frame = mirror_sphere_frame(w, h, AASettings(mode, n))
-        ms, res = ctx.time(lambda: pipe.render(frame, read_hdr=False, read_display=True))
-        hdr = sl.read_texture(pipe.hdr_texture)
-        base_ms = ms if mode == "NONE" else base_ms
-        rows[f"{mode}_{n}"] = dict(ms=round(ms, 1), over_none=round(ms / base_ms, 2),
-                                   err=round(core_aa.relative_error(hdr, ref), 4),
-                                   err_96=None)
+        res = pipe.render(mirror_sphere_frame(w, h, AASettings(mode, n)), read_hdr=True, read_display=True)
+        rows[f"{mode}_{n}"] = dict(err=round(core_aa.relative_error(res.hdr, ref), 4))
         if (mode, n) == ("SUPERSAMPLE", 4):
             hi = sl.read_texture(pipe._aa_targets["ss"][1])
             e = res.stats["exposure"]
@@ -95,7 +103,21 @@ def aa(ctx):
             karis = dict(box_err=core_aa.relative_error(box, ref), karis_err=core_aa.relative_error(kar, ref),
                          box_display_err=core_aa.relative_error(_reinhard(box, e), _reinhard(ref, e)),
                          karis_display_err=core_aa.relative_error(_reinhard(kar, e), _reinhard(ref, e)))
+            del hi, box, kar
         small = pipe.render(mirror_sphere_frame(SMALL, SMALL, AASettings(mode, n)), read_display=False).hdr
         rows[f"{mode}_{n}"]["err_96"] = round(core_aa.relative_error(small, ref96), 4)
-        del pipe  # its targets; the probe cache (shared) keeps the cube for the next row
+        del pipe, res  # its targets; the probe cache (shared) keeps the cube
+    del ref
+    pipes = {key: (Pipeline(), mirror_sphere_frame(w, h, AASettings(*key))) for key in AA_ROWS}
+    for pipe, frame in pipes.values():  # warm: targets and shaders exist before the timing
+        pipe.render(frame, read_hdr=False, read_display=True)
+    times = {key: [] for key in AA_ROWS}
+    for _ in range(ctx.repeat):
+        for key, (pipe, frame) in pipes.items():
+            times[key].append(_timed(lambda: pipe.render(frame, read_hdr=False, read_display=True)))
+    base = [statistics.median(t[i] for t in times[("NONE", 1)]) for i in (0, 1)]
+    for key in AA_ROWS:
+        wall, cpu = (statistics.median(t[i] for t in times[key]) for i in (0, 1))
+        rows[f"{key[0]}_{key[1]}"].update(ms=round(wall, 1), cpu_ms=round(cpu, 1), over_none=round(wall / base[0], 2),
+                                          cpu_over_none=round(cpu / base[1], 2))
     return dict(ms=rows["NONE_1"]["ms"], ref_ms=None, rows=rows, karis_2x2=karis)

@@ -91,8 +91,8 @@ MODES = (("SUPERSAMPLE", 4), ("SUPERSAMPLE", 9), ("SUPERSAMPLE", 16), ("JITTER",
          ("JITTER", 8), ("JITTER", 16))
 # measured error / AA-off error on llvmpipe (Blender 5.0; AA off: 0.240), and the bound asserted
 # (about 1.3 x the measured ratio, never above 0.8: every mode must clearly help)
-RATIO_BOUND = {("SUPERSAMPLE", 4): 0.55,  # measured 0.40 (0.0968)
-               ("SUPERSAMPLE", 9): 0.25,  # measured 0.16 (0.0390); the default
+RATIO_BOUND = {("SUPERSAMPLE", 4): 0.55,  # measured 0.40 (0.0968); the default
+               ("SUPERSAMPLE", 9): 0.25,  # measured 0.16 (0.0390)
                ("SUPERSAMPLE", 16): 0.01,  # measured 0.0000: the reference's own sample positions
                ("JITTER", 2): 0.80,  # measured 0.64 (0.1540)
                ("JITTER", 4): 0.55,  # measured 0.40 (0.0968): the 2 x 2 positions
@@ -121,13 +121,15 @@ def test_every_mode_lowers_the_error_against_the_4x4_reference(gpu_run, forest, 
     for key, bound in RATIO_BOUND.items():
         assert err[key] / base < bound, (key, err[key], base)
         assert stats[key]["converged"] and stats[key]["mode"] == key[0]
-    # the default of scene.hdribl meets the aim of <= 0.35 x
+    # the default of scene.hdribl (2 x 2 supersampling, the best within 2 x the 1080p time of AA
+    # off, README) and its ratio: measured 0.40; the aim of 0.35 x needs 3 x 3 (0.16 x,
+    # but 3.1 x the time), so the bound stays at the measured value + 10 %
     from hdribl_addon.properties import HDRIBL_SceneSettings
 
     props = HDRIBL_SceneSettings.bl_rna.properties
     default = (props["aa_mode"].default, props["aa_samples"].default)
-    assert default == ("SUPERSAMPLE", 9)
-    assert err[default] / base <= 0.35
+    assert default == ("SUPERSAMPLE", 4)
+    assert err[default] / base <= 0.44
 
 
 # --- GPU: each mode against its own definition -------------------------------------------------

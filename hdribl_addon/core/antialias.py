@@ -19,8 +19,10 @@ is what Cycles (box filter) and the 4 x 4 supersampled reference compute; Karis'
 perceptual fix for temporal AA, where a single bright sample reprojected over frames flickers.
 Here every pixel gets all of its samples in the same frame, so there is nothing to flicker; the
 weights would darken every sky / rim edge pixel (a pixel half 1e4 sky, half 0.01 rim resolves to
-~1 instead of ~5e3). Measured in scripts/bench.py case ``aa`` (``karis_*`` fields): the weighted
-resolve raises the error against the reference (README, Anti-aliasing).
+~1 instead of ~5e3). Measured in scripts/bench.py case ``aa`` (``karis_2x2``; 1080p, 2 x 2
+supersampling, mirror sphere under 'forest'): against the 4 x 4 reference the weighted resolve
+has 3.2 x the error of the box in HDR (0.90 % vs 0.28 %) and 1.3 x after Reinhard at the
+frame's exposure (0.16 % vs 0.12 %), so it is worse even where it is meant to help.
 
 MSAA is not an option: Blender's Python ``gpu`` module creates no multisample texture,
 framebuffer or sampler (docs/platform.md).
