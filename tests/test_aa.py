@@ -177,7 +177,7 @@ def test_constant_probe_stays_constant_with_any_aa(gpu_run, tmp_path):
     """A mirror sphere in a constant world reflects the constant: every pixel, background and
     sphere, edges included, is c with alpha 1, whatever the AA (a wrong resolve normalisation
     or accumulation weight would scale the edges or the whole frame)."""
-    from test_hard_inputs import write_image
+    from helpers import write_image
 
     c = 2.5
     path = str(tmp_path / "constant.exr")
