@@ -49,14 +49,17 @@ def aa_resolve_spec(k: int) -> sl.ShaderSpec:
                          samplers=((0, "FLOAT_2D", "hdr_hi"),), defines=(("AA_FACTOR", int(k)),))
 
 
-def accumulation_key(frame: FrameData, aa) -> tuple:
+def accumulation_key(frame: FrameData, aa, probe_token=None) -> tuple:
     """Everything the scene pass reads, as a hashable key: while it stays the same the viewport
-    adds jitter samples to its running mean instead of starting again (the view stands still)."""
+    adds jitter samples to its running mean instead of starting again (the view stands still).
+    ``probe_token``: the identity of the GPU probe (a probe file rewritten on disk is a new
+    GPUProbe for the same ProbeRequest)."""
     cam = frame.camera
     insts = tuple((i.mesh_key, np.asarray(i.matrix, np.float64).tobytes(), i.materials) for i in frame.instances)
     meshes = tuple(sorted((k, m.version) for k, m in frame.meshes.items()))
     return (np.asarray(cam.view, np.float64).tobytes(), np.asarray(cam.projection, np.float64).tobytes(),
-            int(cam.width), int(cam.height), frame.probe, insts, meshes, bool(frame.transparent_background), aa)
+            int(cam.width), int(cam.height), frame.probe, probe_token, insts, meshes,
+            bool(frame.transparent_background), aa)
 
 
 OBJECT_BLOCK = "struct ObjectBlock {\n  mat4 model;\n  mat4 normal_matrix;\n};\n"
@@ -364,13 +367,14 @@ class Pipeline:
             gpu.state.depth_mask_set(False)
 
     # --- frame ----------------------------------------------------------------------------
-    def _scene_aa(self, frame, draws, blocks, probe_defines, samplers, w: int, h: int, progressive: bool):
+    def _scene_aa(self, frame, draws, blocks, probe_defines, samplers, w: int, h: int, progressive: bool,
+                  probe_token=None):
         """The scene pass with the frame's anti-aliasing -> (HDR texture, stats['aa']).
 
         NONE: one pass into the frame-size target. SUPERSAMPLE: one pass at k x the size
         (k lowered until k w and k h fit the GPU's texture limit), then the k x k box resolve.
-        JITTER: one pass per sub-pixel offset (core/antialias.py jitter_offsets), averaged (running mean) into a ping-pong pair;
-        ``progressive`` (the viewport) adds one sample per call while accumulation_key stays
+        JITTER: one pass per sub-pixel offset (core/antialias.py jitter_offsets), averaged
+        (running mean) into a ping-pong pair; ``progressive`` (the viewport) adds one sample per call while accumulation_key stays
         the same, and none once all are in (post only), so the view refines while it stands
         still."""
         aa = frame.aa.normalised()
@@ -390,26 +394,30 @@ class Pipeline:
             self._scene_pass(frame, draws, blocks, probe_defines, samplers, fb, w, h)
             return hdr, {"mode": "NONE", "samples": 1, "accumulated": 1, "converged": True}
         offsets = core_aa.jitter_offsets(aa.samples)
-        key = accumulation_key(frame, aa)
+        key = accumulation_key(frame, aa, probe_token)
         if key != self._accum_key or not progressive:
             self._accum_key, self._accum_count = key, 0
         todo = 1 if progressive else aa.samples
         acc = sl.shader(AA_ACCUMULATE)
+
+        def mean_target(j):  # the running mean after an odd / even count; "mean0" takes sample 1
+            return self._aa_target(f"mean{j}", w, h, depth=(j == 0))
+
         for _ in range(min(todo, aa.samples - self._accum_count)):
             i = self._accum_count  # 0-based sample index; the mean lives in "mean{i % 2}"
             if i == 0:  # sample 1 straight into the mean
-                _tex, fb = self._aa_target("mean0", w, h, depth=True)
+                _tex, fb = mean_target(0)
                 self._scene_pass(frame, draws, blocks, probe_defines, samplers, fb, w, h, offsets[0])
             else:
                 sample, sample_fb = self._aa_target("sample", w, h, depth=True)
                 self._scene_pass(frame, draws, blocks, probe_defines, samplers, sample_fb, w, h, offsets[i])
-                prev, _fb = self._aa_target(f"mean{(i - 1) % 2}", w, h, depth=True)
-                _tex, out_fb = self._aa_target(f"mean{i % 2}", w, h, depth=True)
+                prev, _fb = mean_target((i - 1) % 2)
+                _tex, out_fb = mean_target(i % 2)
                 sl.draw_fullscreen(acc, out_fb, w, h, lambda sh: sl.bind_inputs(
                     sh, {"acc": prev, "sample_hdr": sample}, {"weight": 1.0 / (i + 1)}))
             self._accum_count += 1
         n = self._accum_count
-        mean, _fb = self._aa_target(f"mean{(n - 1) % 2}", w, h, depth=True)
+        mean, _fb = mean_target((n - 1) % 2)
         return mean, {"mode": aa.mode, "samples": aa.samples, "accumulated": n, "converged": n >= aa.samples}
 
     def render(self, frame: FrameData, read_hdr: bool = True, read_display: bool = True,
@@ -432,7 +440,8 @@ class Pipeline:
                 probe.ensure_irradiance(frame.probe.irradiance)
             samplers = {False: probe.samplers(), True: probe.samplers(True) if needs_irradiance else None}
         with clock("scene"):  # background, then meshes with depth, anti-aliased -> HDR (RGBA32F)
-            hdr, aa_stats = self._scene_aa(frame, draws, blocks, probe.defines, samplers, w, h, progressive)
+            hdr, aa_stats = self._scene_aa(frame, draws, blocks, probe.defines, samplers, w, h, progressive,
+                                           id(probe))
             self.hdr_texture = hdr
         with clock("post"):  # exposure, bloom, vignette, tone mapping -> display (gpu/post.py)
             display, post_stats = self.post.run(hdr, frame.post, frame.dt)
