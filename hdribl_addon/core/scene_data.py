@@ -134,6 +134,9 @@ class FrameData:
     transparent_background: bool = False  # Blender's Film > Transparent: background alpha 0
     # geometry anti-aliasing (core/antialias.py); NONE here, on by default in scene.hdribl
     aa: AASettings = AASettings()
+    # AUTO exposure: this frame's adapted exposure (stops) from an exposure track
+    # (core/exposure_track.py) instead of the view's own adaptation; None: adapt live
+    track_stops: float | None = None
 
 
 def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:

@@ -444,7 +444,7 @@ class Pipeline:
                                            id(probe))
             self.hdr_texture = hdr
         with clock("post"):  # exposure, bloom, vignette, tone mapping -> display (gpu/post.py)
-            display, post_stats = self.post.run(hdr, frame.post, frame.dt)
+            display, post_stats = self.post.run(hdr, frame.post, frame.dt, frame.track_stops)
             self.display_texture = display
         with clock("readback"):  # only the images asked for
             hdr_np = sl.read_texture(hdr) if read_hdr else None

@@ -9,7 +9,15 @@
     bloom_down{k}   L_k = 2x2 box of B_(k-1), k = 2..n                       [use_bloom]
     bloom_up{k}     U_k = w_k B_k + bilinear U_(k+1) (U_n = w_n B_n), k = n-1..1  [use_bloom, n > 1]
     bloom_energy    reads the smallest level B_n (a few hundred texels)      [use_bloom]
-    final           sanitize + bloom U_1 + exposure + vignette + tone curve  [always]
+    streak_prefilter  4x4 (8x8) mean, bright-pass -> the 1/4 (1/8) level     [use_streaks]
+    streak{r}.{p}   ray r, pass p: 4 samples at step 4^p along the ray; the last
+                    pass adds the ray / rays to the accumulation (Kawase 2003)  [use_streaks]
+    streak_energy   reads the accumulation (1/16 or 1/64 of the texels)      [use_streaks]
+    afterimage_source  4x4 mean, bright-pass -> S (1/4)                      [use_afterimage]
+    afterimage_follow  A = S' + (A - S') 2^(-dt / half-life), S' the previous
+                    frame's source; kept per view                            [use_afterimage]
+    final           sanitize + bloom U_1 + streaks + afterimage, white balance, x exposure, vignette,
+                    tone curve, blue shift                                   [always]
 MANUAL mode runs no reduction: the bloom threshold then uses the Lw that AUTO would map to
 the same exposure with alpha = key_base (Lw_ref = key_base / exposure).
 
@@ -21,7 +29,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
+from ..core import afterimage as core_afterimage
 from ..core import bloom as core_bloom
+from ..core import chromatic as core_chromatic
+from ..core import streaks as core_streaks
 from ..core import exposure as core_exposure
 from ..core.luminance import LumStats
 from ..core.post_settings import STOPS_LIMIT, PostSettings, clamped
@@ -29,13 +42,16 @@ from ..core import luminance as core_luminance
 from . import post_reduce
 from . import shader_lib as sl
 from .passes import PassClock
+from .post_afterimage import Afterimage
 from .post_bloom import BloomChain
 from .post_histogram import Histogram
+from .post_streaks import Streaks
 
 MAX_BLOOM_LEVELS = 6
 
 
-def final_spec(tonemap: str, bloom_levels: int, vignette: bool) -> sl.ShaderSpec:
+def final_spec(tonemap: str, bloom_levels: int, vignette: bool, streaks: int = 0,
+               white_balance: bool = False, blue_shift: bool = False, afterimage: bool = False) -> sl.ShaderSpec:
     samplers = [(0, "FLOAT_2D", "hdr")]
     defines = [(f"TONEMAP_{tonemap}", 1)]
     push = [("FLOAT", "exposure")]
@@ -43,9 +59,23 @@ def final_spec(tonemap: str, bloom_levels: int, vignette: bool) -> sl.ShaderSpec
         samplers.append((1, "FLOAT_2D", "bloom"))
         defines.append(("USE_BLOOM", 1))
         push.append(("FLOAT", "bloom_scale"))
+    if streaks:  # streaks = the level's reduction, 4 or 8 (0: off)
+        samplers.append((2, "FLOAT_2D", "streaks"))
+        defines.append(("USE_STREAKS", int(streaks)))
+        push.append(("FLOAT", "streak_scale"))
+    if afterimage:
+        samplers.append((3, "FLOAT_2D", "afterimage"))
+        defines.append(("USE_AFTERIMAGE", 1))
+        push.append(("FLOAT", "afterimage_scale"))
     if vignette:
         defines.append(("USE_VIGNETTE", 1))
         push.append(("VEC4", "vignette"))
+    if white_balance:
+        defines.append(("USE_WHITE_BALANCE", 1))
+        push.append(("MAT4", "wb_matrix"))
+    if blue_shift:
+        defines.append(("USE_BLUE_SHIFT", 1))
+        push.append(("FLOAT", "blue_sigma"))
     return sl.ShaderSpec(
         name="hdribl_tonemap",
         sources=("post_common.glsl", "post_tonemap_frag.glsl"),
@@ -69,11 +99,17 @@ class PostStats:
     lw: float | None = None  # log-average luminance
     valid_fraction: float | None = None  # pixels with finite luminance
     bloom_energy: float | None = None  # mean scene-linear luminance added by the bloom
+    streak_energy: float | None = None  # mean scene-linear luminance added by the streaks
+    # scene luminance the adapted exposure maps to the key (alpha / e_adapted; MANUAL:
+    # key_base / exposure): the adapted luminance of eq. 5-6 that drives the blue shift
+    adapted_luminance: float | None = None
+    blue_shift: float | None = None  # sigma, the rods' share (Krawczyk et al. 2005)
     adapting: bool = False  # exposure still moving (viewport: keep redrawing)
     histogram: tuple | None = None  # log2-luminance counts, HUD_BINS bins over HIST_LOG2_MIN..MAX (AUTO + percentiles)
     passes: list = field(default_factory=list)  # passes that ran, in order
     notes: list = field(default_factory=list)  # settings that were NaN and replaced (clamped())
     reduction: str = ""
+    track: bool = False  # the exposure came from an exposure track (core/exposure_track.py)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -91,6 +127,8 @@ class PostChain:
         self.reduction = post_reduce.Reduction(reduction)
         self.bloom = BloomChain()
         self.histogram = Histogram()
+        self.streaks = Streaks()
+        self.afterimage = Afterimage()
         self.adaptation = core_exposure.Adaptation()
         self.sync_timing = False  # True: finish each pass before timing it (bench)
         self._size = None
@@ -107,15 +145,18 @@ class PostChain:
         return self._out, self._fb
 
     def reset(self) -> None:
-        """Forget the adaptation history (next frame starts at its target)."""
+        """Forget the adaptation history (next frame starts at its target) and the afterimage."""
         self.adaptation = core_exposure.Adaptation()
+        self.afterimage.reset()
 
     # --- the passes ---------------------------------------------------------------------
-    def run(self, hdr_tex, settings: PostSettings, dt: float = 0.0):
+    def run(self, hdr_tex, settings: PostSettings, dt: float = 0.0, track_stops: float | None = None):
         """Expose, bloom, vignette and tone-map ``hdr_tex`` (RGBA32F, scene-linear).
 
         ``dt``: seconds since this view's previous frame (0 = first frame / still render:
-        the exposure jumps to its target). Returns (display texture RGBA32F, PostStats).
+        the exposure jumps to its target). ``track_stops``: the adapted exposure of this frame
+        from an exposure track (core/exposure_track.py), used in AUTO instead of this view's
+        own adaptation. Returns (display texture RGBA32F, PostStats).
         """
         s, notes = clamped(settings)  # core/post_settings.py RANGES: no overflow, no NaN
         dt = float(dt) if math.isfinite(dt) else 0.0
@@ -130,14 +171,24 @@ class PostChain:
             with clock("histogram"):
                 hist = self.histogram.run(hdr_tex)
         with clock("exposure"):
-            exposure, lw_ref = self._exposure(s, lum, hist, dt, stats)
+            exposure, lw_ref = self._exposure(s, lum, hist, dt, stats, track_stops)
         bloom = None
         if s.use_bloom:
             bloom = self._bloom(clock, hdr_tex, s, exposure, lw_ref, stats)
+        streaks = None
+        if s.use_streaks:
+            streaks = self._streaks(clock, hdr_tex, s, lw_ref, stats)
+        after = None
+        if s.use_afterimage:
+            after = self._afterimage(clock, hdr_tex, s, lw_ref, dt)
+        else:
+            self.afterimage.reset()  # turned back on later: starts from that frame
         w, h = hdr_tex.width, hdr_tex.height
         out, fb = self._targets(w, h)
+        if s.use_blue_shift:  # Krawczyk et al. 2005: sigma at the adapted luminance in cd/m^2
+            stats.blue_shift = core_chromatic.rod_share(float(s.blue_shift_nits) * stats.adapted_luminance)
         with clock("final", lambda: fb):
-            self._final(hdr_tex, s, exposure, bloom, fb, w, h)
+            self._final(hdr_tex, s, exposure, bloom, streaks, after, stats.blue_shift, fb, w, h)
         stats.passes = list(clock.ms)
         stats.pass_ms = clock.ms
         return out, stats
@@ -146,17 +197,22 @@ class PostChain:
         """Wait until the GPU has written the last display texture (a 1-texel read-back)."""
         self._fb.read_color(0, 0, 1, 1, 4, 0, "FLOAT")
 
-    def _exposure(self, s: PostSettings, lum: LumStats | None, hist, dt: float, stats: PostStats):
+    def _exposure(self, s: PostSettings, lum: LumStats | None, hist, dt: float, stats: PostStats,
+                  track_stops: float | None = None):
         """(linear exposure, Lw_ref for the bloom threshold); fills the exposure statistics."""
         if lum is None:  # MANUAL: a fixed exposure; AUTO starts at its target next time
             self.adaptation = core_exposure.Adaptation()
             stats.exposure_stops = _clamp_stops(float(s.exposure))
             stats.exposure = 2.0 ** stats.exposure_stops
+            stats.adapted_luminance = s.key_base / stats.exposure
             return stats.exposure, s.key_base / stats.exposure
         stats.frame_lmin, stats.frame_lmax = lum.lmin, lum.lmax
         st = lum if hist is None else core_luminance.robust_stats(lum, hist, s.percentile_low, s.percentile_high)
         alpha, target = core_exposure.target_exposure(st, s.key_base, s.exposure_min, s.exposure_max)
-        if s.use_adaptation:
+        if track_stops is not None:  # adapted once over the whole animation: no state here
+            stops = self.adaptation.reset(float(track_stops))
+            stats.track = True
+        elif s.use_adaptation:
             stops = self.adaptation.step(target, dt, s.adapt_speed_up, s.adapt_speed_down, s.adapt_delay)
             stats.adapting = self.adaptation.adapting(s.adapt_delay)
         else:
@@ -164,6 +220,7 @@ class PostChain:
         stats.exposure_stops = _clamp_stops(stops + float(s.exposure))
         stats.exposure = 2.0 ** stats.exposure_stops
         stats.alpha, stats.target_stops = alpha, target
+        stats.adapted_luminance = alpha / 2.0 ** _clamp_stops(stops)  # Lw once adapted
         stats.lmin, stats.lmax, stats.lw = st.lmin, st.lmax, st.log_avg
         stats.valid_fraction = st.valid / max(st.valid + st.invalid, 1)
         if hist is not None:
@@ -193,17 +250,58 @@ class PostChain:
             stats.bloom_energy = self.bloom.energy() * float(s.bloom_intensity)
         return self.bloom.result()
 
-    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, fb, w: int, h: int) -> None:
-        sh = sl.shader(final_spec(s.tonemap, 0 if bloom is None else len(self.bloom.levels), bool(s.use_vignette)))
+    def _streaks(self, clock: PassClock, hdr_tex, s: PostSettings, lw_ref: float, stats: PostStats):
+        """The light-streak passes (core/streaks.py, Kawase 2003); returns the accumulation."""
+        st = self.streaks
+        st.targets(hdr_tex.width, hdr_tex.height, core_streaks.downscale(s))
+        with clock("streak_prefilter", lambda: st.fb("src")):
+            st.prefilter(hdr_tex, max(float(s.streak_threshold), 0.0) * lw_ref)
+        angles = core_streaks.rays(s)
+        passes = int(s.streak_passes)
+        for r, theta in enumerate(angles):
+            for p in range(passes):
+                with clock(f"streak{r + 1}.{p + 1}", lambda: st.fb(st.last)):
+                    st.ray_pass(theta, p, passes, s.streak_attenuation, s.streak_color_shift, len(angles))
+        with clock("streak_energy"):
+            stats.streak_energy = st.energy() * float(s.streak_intensity)
+        return st.result()
 
-        def bind(sh):
-            sh.uniform_sampler("hdr", hdr_tex)
-            sh.uniform_float("exposure", float(exposure))
-            if bloom is not None:
-                sh.uniform_sampler("bloom", bloom)
-                sh.uniform_float("bloom_scale", float(s.bloom_intensity))  # level weights are in U_1
-            if s.use_vignette:
-                sh.uniform_float("vignette", [float(s.vignette_strength), float(s.vignette_radius),
-                                              float(s.vignette_softness), w / h])
+    def _afterimage(self, clock: PassClock, hdr_tex, s: PostSettings, lw_ref: float, dt: float):
+        """Kawase's afterimage (core/afterimage.py); returns the state texture."""
+        a = self.afterimage
+        a.targets(hdr_tex.width, hdr_tex.height)
+        if not dt > 0.0:  # a still or a first frame: no history
+            a.reset()
+        with clock("afterimage_source", lambda: a.fb(a.src)):
+            new_src = a.source(hdr_tex, max(float(s.afterimage_threshold), 0.0) * lw_ref)
+        with clock("afterimage_follow", lambda: a.fb(a.cur)):
+            a.follow(new_src, core_afterimage.decay(dt, s.afterimage_half_life))
+        return a.result()
 
-        sl.draw_fullscreen(sh, fb, w, h, bind)
+    def _final(self, hdr_tex, s: PostSettings, exposure: float, bloom, streaks, after, blue_sigma, fb, w: int,
+               h: int) -> None:
+        sh = sl.shader(final_spec(s.tonemap, 0 if bloom is None else len(self.bloom.levels), bool(s.use_vignette),
+                                  0 if streaks is None else self.streaks.ds, bool(s.use_white_balance),
+                                  bool(s.use_blue_shift), after is not None))
+        samplers = {"hdr": hdr_tex}
+        floats = {"exposure": float(exposure)}
+        if bloom is not None:
+            samplers["bloom"] = bloom
+            floats["bloom_scale"] = float(s.bloom_intensity)  # level weights are in U_1
+        if streaks is not None:
+            samplers["streaks"] = streaks
+            floats["streak_scale"] = float(s.streak_intensity)
+        if after is not None:
+            samplers["afterimage"] = after
+            floats["afterimage_scale"] = float(s.afterimage_intensity)
+        if s.use_vignette:
+            floats["vignette"] = [float(s.vignette_strength), float(s.vignette_radius),
+                                  float(s.vignette_softness), w / h]
+        if s.use_white_balance:
+            m = np.eye(4)
+            m[:3, :3] = core_chromatic.white_balance_matrix(s.white_balance_temperature, s.white_balance_tint)
+            floats["wb_matrix"] = m
+        if s.use_blue_shift:
+            floats["blue_sigma"] = float(blue_sigma)
+        # samplers first, then the push constants (shader_lib._check_bindable, Blender 5.1+)
+        sl.draw_fullscreen(sh, fb, w, h, lambda sh: sl.bind_inputs(sh, samplers, floats))

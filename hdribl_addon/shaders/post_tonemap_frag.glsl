@@ -1,4 +1,4 @@
-/* Final pass: sanitize -> + bloom -> x exposure -> x vignette -> tone curve (Jorge & Frishert
+/* Final pass: sanitize -> + bloom -> + streaks -> + afterimage -> (white balance) -> x exposure -> x vignette -> tone curve (Jorge & Frishert
  * 2007, eq. 1 and 2); core/tonemap.py combine() is the fp64 reference. exposure = linear
  * multiplier. Output is display-referred linear: Blender's 'Standard' view transform applies
  * the sRGB encoding. */
@@ -12,6 +12,21 @@ void main()
 #ifdef USE_BLOOM
   /* U_1 of the upsample chain (post_bloom_up_frag.glsl), bilinear at this pixel's centre */
   c += bloom_scale * texture(bloom, gl_FragCoord.xy / (2.0 * vec2(textureSize(bloom, 0)))).rgb;
+#endif
+#ifdef USE_STREAKS
+  /* the light-streak accumulation (1/USE_STREAKS resolution, post_streak_frag.glsl), bilinear */
+  c += streak_scale * texture(streaks, gl_FragCoord.xy / (float(USE_STREAKS) * vec2(textureSize(streaks, 0)))).rgb;
+#endif
+#ifdef USE_AFTERIMAGE
+  /* the afterimage state (1/4 resolution, post_afterimage_frag.glsl), bilinear */
+  c += afterimage_scale * texture(afterimage, gl_FragCoord.xy / (4.0 * vec2(textureSize(afterimage, 0)))).rgb;
+#endif
+#ifdef USE_WHITE_BALANCE
+  /* von Kries in Bradford's LMS, as one linear-RGB matrix (core/chromatic.py) */
+  c = (wb_matrix * vec4(c, 0.0)).xyz;
+#  if !defined(TONEMAP_NONE)
+  c = max(c, vec3(0.0));
+#  endif
 #endif
   /* sanitize again: radiance up to float32's 3.4e38 (or a half-float bloom level that
    * overflowed) times a large exposure is Inf, and Inf / (Inf + 1) would be NaN */
@@ -29,6 +44,11 @@ void main()
 #elif defined(TONEMAP_REINHARD_LUMINANCE)
   float l = luminance(c);
   c *= l > 0.0 ? 1.0 / (l + 1.0) : 0.0; /* eq. (1): c * (L / (L + 1)) / L */
+#endif
+#ifdef USE_BLUE_SHIFT
+  /* scotopic blue shift (Krawczyk et al. 2005) on the displayed colour: blue_sigma = the rods'
+   * share at the adapted luminance; BLUE = (1.05, 0.97, 1.27) */
+  c = mix(c, luminance(c) * vec3(1.05, 0.97, 1.27), blue_sigma);
 #endif
   /* premultiplied alpha from the scene pass: transparent film and holdouts stay (0, 0, 0, 0) */
   float a = clamp(src.a, 0.0, 1.0);

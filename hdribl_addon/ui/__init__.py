@@ -214,18 +214,65 @@ class _EffectPanel(HDRIBLPanel):
         self.layout.prop(context.scene.hdribl, self.toggle, text="")
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        s = context.scene.hdribl
-        layout.active = getattr(s, self.toggle)
-        _props(layout, s, self.fields)
+        _draw_effect(self.layout, context.scene.hdribl, self.toggle, self.fields)
+
+
+def _draw_effect(layout, s, toggle: str, fields) -> None:
+    """An effect panel's body: its settings, greyed out while the effect is off."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    layout.active = getattr(s, toggle)
+    _props(layout, s, fields)
 
 
 class RENDER_PT_hdribl_bloom(_EffectPanel, bpy.types.Panel):
     bl_label = "Bloom"
     toggle = "use_bloom"
     fields = ("bloom_threshold", "bloom_softness", "bloom_intensity", "bloom_levels", "bloom_falloff", "bloom_taps")
+
+
+class RENDER_PT_hdribl_streaks(_EffectPanel, bpy.types.Panel):
+    bl_label = "Light Streaks"
+    toggle = "use_streaks"
+    fields = ("streak_type", "streak_rotation", "streak_threshold", "streak_intensity", "streak_attenuation",
+              "streak_passes", "streak_color_shift", "streak_resolution")
+
+    def draw(self, context):
+        s = context.scene.hdribl
+        _draw_effect(self.layout, s, self.toggle, self.fields)
+        if s.streak_type == "CUSTOM":
+            self.layout.prop(s, "streak_rays")
+        last = _last_frame(context.scene)
+        if last is not None and last.stats["post"]["streak_energy"] is not None:
+            self.layout.label(text=f"Last frame: streaks added {last.stats['post']['streak_energy']:.4g} (mean luminance)",
+                              icon="INFO")
+
+
+class RENDER_PT_hdribl_afterimage(_EffectPanel, bpy.types.Panel):
+    bl_label = "Afterimage"
+    toggle = "use_afterimage"
+    fields = ("afterimage_threshold", "afterimage_intensity", "afterimage_half_life")
+
+
+class RENDER_PT_hdribl_white_balance(_EffectPanel, bpy.types.Panel):
+    bl_label = "White Balance"
+    toggle = "use_white_balance"
+    fields = ("white_balance_temperature", "white_balance_tint")
+
+
+class RENDER_PT_hdribl_blue_shift(_EffectPanel, bpy.types.Panel):
+    bl_label = "Night Blue Shift"
+    toggle = "use_blue_shift"
+    fields = ("blue_shift_nits",)
+
+    def draw(self, context):
+        s = context.scene.hdribl
+        _draw_effect(self.layout, s, self.toggle, self.fields)
+        last = _last_frame(context.scene)
+        if last is not None and last.stats["post"]["blue_shift"] is not None:
+            post = last.stats["post"]
+            self.layout.label(text=f"Last frame: adapted {post['adapted_luminance'] * s.blue_shift_nits:.3g} cd/m2, "
+                              f"rods {post['blue_shift']:.0%}", icon="INFO")
 
 
 class RENDER_PT_hdribl_vignette(_EffectPanel, bpy.types.Panel):
@@ -279,7 +326,9 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
             _props(layout, m, ("ior", "use_exact_fresnel"))
 
 
-classes = (WORLD_PT_hdribl_probe, WORLD_PT_hdribl_probe_info, VIEW3D_PT_hdribl, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_vignette,
+classes = (WORLD_PT_hdribl_probe, WORLD_PT_hdribl_probe_info, VIEW3D_PT_hdribl, RENDER_PT_hdribl_exposure,
+           RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_streaks, RENDER_PT_hdribl_afterimage,
+           RENDER_PT_hdribl_white_balance, RENDER_PT_hdribl_blue_shift, RENDER_PT_hdribl_vignette,
            RENDER_PT_hdribl_antialiasing, RENDER_PT_hdribl_performance, MATERIAL_PT_hdribl)
 
 
