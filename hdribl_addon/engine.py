@@ -139,7 +139,8 @@ class ViewportSession:
         cam = bridge.viewport_camera(region_data, width, height)
         data = self.bridge.frame(depsgraph, cam, previous=self.meshes, time=now, dt=dt)
         self.meshes = data.meshes
-        result = self.pipeline.render(data, read_hdr=False, read_display=False)
+        # progressive: jittered AA adds one sample per redraw while the view stands still
+        result = self.pipeline.render(data, read_hdr=False, read_display=False, progressive=True)
         self.log.record(result)
         frames.publish(depsgraph.scene, self.log)
         return self.pipeline.display_texture, result.stats
@@ -211,8 +212,8 @@ class HDRIBLRenderEngine(bpy.types.RenderEngine):
         gpu.state.blend_set("NONE")
         if depsgraph.scene.hdribl.show_hud:  # over the frame on screen, never in the frame itself
             draw_hud(stats, region.width, region.height, context.preferences.system.ui_scale)
-        if stats.get("post", {}).get("adapting"):
-            self.tag_redraw()  # exposure still moving towards its target
+        if stats.get("post", {}).get("adapting") or not stats.get("aa", {}).get("converged", True):
+            self.tag_redraw()  # exposure still moving towards its target, or AA samples still to add
 
 
 classes = (HDRIBLRenderEngine,)
