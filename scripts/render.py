@@ -742,6 +742,11 @@ def write_multilayer_exr(path: str, passes: dict, layer: str = "ViewLayer") -> N
     spec = OIIO.ImageSpec(img.shape[1], img.shape[0], img.shape[2], OIIO.FLOAT)
     spec.channelnames = tuple(names)
     spec.attribute("compression", "zip")
+    _oiio_write(OIIO, path, spec, img)
+
+
+def _oiio_write(OIIO, path: str, spec, img) -> None:
+    """Write ``img`` with ``spec`` through OpenImageIO; a failure is a one-line CLIError."""
     out = OIIO.ImageOutput.create(path)
     if out is None or not out.open(path, spec):
         raise CLIError(f"cannot write {path!r}: {OIIO.geterror()}")
@@ -764,13 +769,7 @@ def write_float_image(path: str, rgba) -> None:
         img = np.ascontiguousarray(img[..., :3])
     spec = OIIO.ImageSpec(img.shape[1], img.shape[0], img.shape[2], OIIO.FLOAT)
     spec.channelnames = ("R", "G", "B", "A")[:img.shape[2]]
-    out = OIIO.ImageOutput.create(path)
-    if out is None or not out.open(path, spec):
-        raise CLIError(f"cannot write {path!r}: {OIIO.geterror()}")
-    ok = out.write_image(img)
-    out.close()
-    if not ok:
-        raise CLIError(f"cannot write {path!r}: {OIIO.geterror()}")
+    _oiio_write(OIIO, path, spec, img)
 
 
 if __name__ == "__main__":
