@@ -8,7 +8,6 @@ error of the scene-linear HDR relative to the reference's mean.
 """
 from __future__ import annotations
 
-import math
 import os
 from types import SimpleNamespace
 
@@ -17,6 +16,7 @@ import numpy as np
 import pytest
 
 from geometry import uv_sphere
+from helpers import sphere_and_monkey_scene
 from hdribl_addon.core import antialias as core_aa
 from hdribl_addon.core.antialias import AASettings
 from hdribl_addon.core.post_settings import PostSettings
@@ -190,20 +190,7 @@ def test_constant_probe_stays_constant_with_any_aa(gpu_run, tmp_path):
 
 # --- viewport and final render agree with AA on -------------------------------------------------
 def _scene(hdri, mode, samples):
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0.0, -5.0, 0.5), (math.radians(85), 0.0, 0.0)
-    scene.camera = cam
-    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, location=(-1.1, 0, 0))
-    bpy.ops.mesh.primitive_monkey_add(location=(1.1, 0, 0))
-    scene.render.engine = "HDRIBL"
-    scene.render.resolution_x, scene.render.resolution_y = 64, 40
-    scene.render.resolution_percentage = 100
-    scene.world = bpy.data.worlds.new("World")
-    scene.world.hdribl.probe = hdri
-    scene.world.hdribl.cube_size = 64
+    scene = sphere_and_monkey_scene(hdri, 64, 40, 64)
     scene.hdribl.aa_mode, scene.hdribl.aa_samples = mode, samples
     return scene
 

@@ -2,29 +2,17 @@
 render, so the same view gives the same image; unchanged meshes are not re-extracted."""
 from __future__ import annotations
 
-import math
 from types import SimpleNamespace
 
 import bpy
 import numpy as np
 from mathutils import Matrix
 
+from helpers import sphere_and_monkey_scene
+
 
 def _scene(hdri):
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0.0, -5.0, 0.5), (math.radians(85), 0.0, 0.0)
-    scene.camera = cam
-    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, location=(-1.1, 0, 0))
-    bpy.ops.mesh.primitive_monkey_add(location=(1.1, 0, 0))
-    scene.render.engine = "HDRIBL"
-    scene.render.resolution_x, scene.render.resolution_y = 96, 64
-    scene.render.resolution_percentage = 100
-    scene.world = bpy.data.worlds.new("World")
-    scene.world.hdribl.probe = hdri
-    scene.world.hdribl.cube_size = 128
+    scene = sphere_and_monkey_scene(hdri, 96, 64, 128)
     s = scene.hdribl
     # AA off: the hand-written matrices below differ from render_camera's by float rounding, and
     # with AA that flips whole sub-samples at edges (viewport vs final with AA: tests/test_aa.py)
