@@ -5,12 +5,13 @@ viewport can skip re-extracting meshes that did not change (it counts extraction
 """
 from __future__ import annotations
 
+import collections
 import hashlib
 import itertools
 import math
 import os
 import tempfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import bpy
 import numpy as np
@@ -519,9 +520,36 @@ def mesh_requests(materials) -> tuple:
     return tuple(out)
 
 
+# Extracted meshes by the fingerprint of what they were extracted from (mesh_arrays): a final
+# render re-reads every mesh, from a new evaluated copy each time (Blender evaluates a new
+# depsgraph per render, so even the geometry key's session_uid is new), and an unchanged one
+# keeps its arrays, its version (so the pipeline keeps its GPU batches, gpu/pipeline.py
+# _sync_meshes) and its orientation test. Bounded by triangles, least recently used dropped
+# first.
+_EXTRACTED: "collections.OrderedDict[bytes, MeshData]" = collections.OrderedDict()
+EXTRACTED_TRIANGLES = 4_000_000
+
+
+def clear_extracted() -> None:
+    """Forget the extracted meshes (pipeline.release_all)."""
+    _EXTRACTED.clear()
+
+
+def _keep_extracted(digest: bytes, data: MeshData) -> None:
+    _EXTRACTED[digest] = data
+    total = sum(len(d.positions) for d in _EXTRACTED.values()) // 3
+    while total > EXTRACTED_TRIANGLES and len(_EXTRACTED) > 1:
+        _g, old = _EXTRACTED.popitem(last=False)
+        total -= len(old.positions) // 3
+
+
 def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
     """Triangle-corner soup of an evaluated mesh, sorted by material slot; ``requests``
-    (mesh_requests) adds the named UV maps and the tangents the slots' materials read."""
+    (mesh_requests) adds the named UV maps and the tangents the slots' materials read.
+    The raw arrays read from Blender are fingerprinted (BLAKE2b of their bytes, the requests
+    and the UV maps' names): when the mesh under ``key`` was extracted from the same ones
+    before (by any key), that MeshData (its arrays and version, under ``key``) is returned
+    instead of a new one."""
     mesh.calc_loop_triangles()
     tris = mesh.loop_triangles
     nt = len(tris)
@@ -538,6 +566,21 @@ def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
     mesh.vertices.foreach_get("co", co)
     cn = np.empty(len(mesh.loops) * 3, np.float32)
     mesh.corner_normals.foreach_get("vector", cn)  # smooth, flat and custom split normals
+    n_loops = len(mesh.loops)
+    default = _uv_layer(mesh, "")
+    raw_uvs = {}  # UV map name -> its per-loop UVs ("" the default map; None: no UVs)
+    for name in [""] + [name for _slot, name, _t in requests]:
+        layer = default if name == "" else _uv_layer(mesh, name)
+        if name not in raw_uvs:
+            raw_uvs[name] = None if layer is None else (layer.name, _loop_uvs(layer, n_loops))
+    h = hashlib.blake2b(repr((tuple(requests), [(n, u and u[0]) for n, u in raw_uvs.items()])).encode(), digest_size=20)
+    for a in (loops, verts, mat_idx, co, cn) + tuple(u[1] for u in raw_uvs.values() if u is not None):
+        h.update(a.tobytes())
+    digest = h.digest()
+    hit = _EXTRACTED.get(digest)
+    if hit is not None:
+        _EXTRACTED.move_to_end(digest)
+        return hit if hit.key == key else replace(hit, key=key)
     order = np.argsort(mat_idx, kind="stable")
     corner = (order[:, None] * 3 + np.arange(3)).ravel()
     pos = co.reshape(-1, 3)[verts[corner]]
@@ -552,15 +595,17 @@ def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
         layer = _uv_layer(mesh, name)
         if layer is None:
             continue
-        if name and name not in layers:
-            layers[name] = _layer_uvs(layer, corner_loops, len(mesh.loops))
+        uv = _corner(raw_uvs[name][1], corner_loops)
+        if name:
+            layers[name] = uv
         if tangent and name not in tangents:
-            tangents[name] = _corner_tangents(mesh, layer, corner_loops, pos, nor,
-                                              _layer_uvs(layer, corner_loops, len(mesh.loops)))
-    return MeshData(key, version, np.ascontiguousarray(pos), np.ascontiguousarray(nor), ranges,
-                    uvs=_corner_uvs(mesh, corner_loops), requests=tuple(requests), uv_layers=layers,
-                    tangents=tangents,
+            tangents[name] = _corner_tangents(mesh, layer, corner_loops, pos, nor, uv)
+    data = MeshData(key, version, np.ascontiguousarray(pos), np.ascontiguousarray(nor), ranges,
+                    uvs=None if raw_uvs[""] is None else _corner(raw_uvs[""][1], corner_loops),
+                    requests=tuple(requests), uv_layers=layers, tangents=tangents,
                     orientation=culling.closed_orientation(co.reshape(-1, 3), verts.reshape(-1, 3)))
+    _keep_extracted(digest, data)
+    return data
 
 
 def _uv_layer(mesh, name: str):
@@ -572,13 +617,18 @@ def _uv_layer(mesh, name: str):
     return hit or next((l for l in layers if l.active_render), None) or layers.active or layers[0]
 
 
-def _layer_uvs(layer, corner_loops: np.ndarray, n_loops: int) -> np.ndarray:
+def _loop_uvs(layer, n_loops: int) -> np.ndarray:
+    """(n_loops, 2) float32 UVs of a UV map, one per loop."""
     uv = np.empty(n_loops * 2, np.float32)
     # the attribute's own vectors (MeshUVLoopLayer.uv, a plain float2 array): one copy, where
     # layer.data's "uv" goes through the per-loop wrapper (18 ms against ~1 ms for Suzanne at
     # subdivision 2 with 5.0; bench_frame.py frame_passes)
     layer.uv.foreach_get("vector", uv)
-    return np.ascontiguousarray(uv.reshape(-1, 2)[corner_loops])
+    return uv.reshape(-1, 2)
+
+
+def _corner(per_loop: np.ndarray, corner_loops: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(per_loop[corner_loops])
 
 
 def _corner_tangents(mesh, layer, corner_loops, pos, nor, uv) -> np.ndarray:
@@ -620,14 +670,6 @@ def _triangle_tangents(pos, nor, uv) -> np.ndarray:
     t = np.where(length > 1e-20, t / np.maximum(length, 1e-300), np.array([1.0, 0.0, 0.0]))
     sign = np.where(np.sum(np.cross(n, t) * b, 1) < 0.0, -1.0, 1.0)
     return np.ascontiguousarray(np.concatenate([t, sign[:, None]], 1), np.float32)
-
-
-def _corner_uvs(mesh, corner_loops: np.ndarray) -> np.ndarray | None:
-    """(n, 2) float32 UVs of the given loops from the mesh's default UV map: the one marked
-    for rendering (Blender's camera icon), else the active one, else the first; None for
-    a mesh without UV maps."""
-    layer = _uv_layer(mesh, "")
-    return None if layer is None else _layer_uvs(layer, corner_loops, len(mesh.loops))
 
 
 def _geometry_key(obj) -> str:

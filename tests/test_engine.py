@@ -180,3 +180,33 @@ def test_animation_adapts_in_scene_time(addon, bundled_hdris, tmp_path):
     assert all(a >= b - 1e-9 for a, b in zip(cur[2:], cur[3:]))  # ... moving down monotonically
     assert all(c >= tgt[-1] - 1e-6 for c in cur)  # never overshooting
     assert all(np.isfinite(cur))
+
+
+def test_unchanged_mesh_is_not_extracted_again_and_an_edit_is_seen(addon, bundled_hdris):
+    """Final renders re-read every mesh from a new evaluated copy (new key each render); an
+    unchanged one keeps its arrays and GPU batches (scene.py mesh_arrays' fingerprint), an
+    edited one is extracted and uploaded again: its frame equals a cold start's, bit for bit."""
+    import hdribl_addon
+    from hdribl_addon.engine import final_pipeline
+
+    scene = _scene(bundled_hdris[0])
+    first = render_frame(scene)
+    pipe = final_pipeline()
+    uploads = pipe.mesh_uploads
+    again = render_frame(scene)
+    assert pipe.mesh_uploads == uploads  # the same arrays: no new batch
+    assert np.array_equal(again.display, first.display)
+    me = bpy.data.objects["Sphere"].data
+    co = np.empty(len(me.vertices) * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    me.vertices.foreach_set("co", co * 0.5)  # a sphere of radius 0.5
+    me.update()
+    edited = render_frame(scene)
+    assert pipe.mesh_uploads == uploads + 1
+    hdribl_addon.release_gpu()  # a cold start: nothing extracted or uploaded before
+    cold = render_frame(scene)
+    assert np.array_equal(edited.display, cold.display)
+    # the smaller sphere uncovers background: ~3/4 of the sphere's pixels change
+    changed = np.count_nonzero(np.abs(edited.display - first.display).max(-1) > 1e-3)
+    covered = np.count_nonzero(np.abs(first.display - cold.display).max(-1) > 1e-3)
+    assert changed == covered and changed > 0.02 * W * H

@@ -538,9 +538,16 @@ class Pipeline:
         return hit[1], hit[2]
 
     def _sync_meshes(self, frame: FrameData) -> None:
+        """Batches for every mesh of the frame: kept while its version is the same, also
+        under a new key (a final render's meshes are new evaluated copies, with new keys, and
+        an unchanged one keeps its version: scene.py mesh_arrays)."""
+        by_version = {b.version: b for b in self._meshes.values()}
         for key, mesh in frame.meshes.items():
             hit = self._meshes.get(key)
             if hit is None or hit.version != mesh.version:
+                if mesh.version in by_version:
+                    self._meshes[key] = by_version[mesh.version]
+                    continue
                 self._meshes[key] = _MeshBatches(mesh)
                 self.mesh_uploads += 1
                 self.uploads_by_mesh[key] += 1
