@@ -37,6 +37,12 @@ from ..core import probe_io, probe_store, rgbe
 from ..core.scene_data import ProbeRequest
 from . import shader_lib as sl
 
+def padded_rows(k: int) -> int:
+    """First row of GGX level k >= 1 in the padded levels (``pref`` as the shaders read it:
+    shaders/cube_common.glsl "Padded atlases")."""
+    return sum(6 * (n + 2) for n in ggx.LEVEL_SIZES[1:k])
+
+
 # What a shader that calls probe_radiance() must declare (merge into its ShaderSpec), plus
 # probe_defines(storage) in its defines.
 PROBE_SAMPLERS = ((0, "FLOAT_2D", "env"),)
@@ -50,7 +56,7 @@ GLOSSY_SAMPLERS = ((2, "FLOAT_2D", "pref"), (3, "FLOAT_2D", "dfg"))
 # the level layout, as GLSL constants (ggx.glsl ggx_level_face: face sizes, first rows)
 GLOSSY_DEFINES = (("GGX_LEVELS", len(ggx.ROUGHNESS_LEVELS)),
                   ("GGX_SIZES", "int[{0}]({1})".format(len(ggx.LEVEL_SIZES) - 1, ", ".join(str(n) for n in ggx.LEVEL_SIZES[1:]))),
-                  ("GGX_ROWS", "int[{0}]({1})".format(len(ggx.LEVEL_SIZES) - 1, ", ".join(str(ggx.atlas_rows(k)) for k in range(1, len(ggx.LEVEL_SIZES))))),
+                  ("GGX_ROWS", "int[{0}]({1})".format(len(ggx.LEVEL_SIZES) - 1, ", ".join(str(padded_rows(k)) for k in range(1, len(ggx.LEVEL_SIZES))))),
                   ("GGX_ROUGHNESS", "float[{0}]({1})".format(len(ggx.ROUGHNESS_LEVELS), ", ".join(repr(float(r)) for r in ggx.ROUGHNESS_LEVELS))))
 # ... and what one with footprint-filtered lookups adds (probe_sample.glsl PROBE_FOOTPRINT): the
 # mip chain. Slot 15, the last of the 16 units GL 4.5 guarantees, so it never meets the slots
@@ -118,6 +124,39 @@ PREFILTER = sl.ShaderSpec(
 PREFILTER_METHODS = ("GPU", "CPU")  # GPUProbe.ensure_glossy: where the levels are built
 
 
+def cube_pad_spec(unpad: bool = False) -> sl.ShaderSpec:
+    """The copy into (or, ``unpad``, out of) the padded atlas layout (shaders/cube_pad_frag.glsl)."""
+    return sl.ShaderSpec(
+        name="hdribl_cube_pad",
+        sources=("cube_common.glsl", "cube_pad_frag.glsl"),
+        samplers=((0, "FLOAT_2D", "src"),),
+        push=(("INT", "face_size"), ("INT", "src_row"), ("INT", "dst_row")),
+        defines=(("CUBE_UNPAD", 1),) if unpad else (),
+    )
+
+
+def pad_atlases(src, levels, fmt: str = "RGBA32F", unpad: bool = False):
+    """A new texture (format ``fmt``, as ``src``'s: texels are copied as stored) holding the
+    6-face atlases ``levels`` of ``src`` padded (cube_common.glsl "Padded atlases") or, with
+    ``unpad``, the padded ones of ``src`` without their border. ``levels``: (face size n, first
+    row in src, first row in the new texture) of each atlas; the new texture is as wide as the
+    widest atlas and as high as its last one's end."""
+    import gpu
+
+    e = 0 if unpad else 2
+    width = max(n + e for n, _src_row, _dst_row in levels)
+    height = max(dst_row + 6 * (n + e) for n, _src_row, dst_row in levels)
+    out = gpu.types.GPUTexture((width, height), format=fmt)
+    fb = gpu.types.GPUFrameBuffer(color_slots=(out,))
+    sh = sl.shader(cube_pad_spec(unpad))
+    for n, src_row, dst_row in levels:
+        sl.draw_fullscreen(sh, fb, n + e, 6 * (n + e),
+                           lambda s, n=n, a=src_row, b=dst_row: (s.uniform_sampler("src", src), s.uniform_int("face_size", n),
+                                                                 s.uniform_int("src_row", a), s.uniform_int("dst_row", b)),
+                           y=dst_row)
+    return out
+
+
 def _upload_rgba32f(rgb: np.ndarray):
     """A float32 RGBA texture of an (h, w, 3) array (rows in memory order); an (h, w, 4) one
     keeps its fourth channel, else alpha is 1."""
@@ -147,8 +186,8 @@ class GPUProbe:
         self.defines = probe_defines(request.storage)
         n = int(request.cube_size)
         src = _upload_rgba32f(image.pixels)
-        self.cube = gpu.types.GPUTexture((n, 6 * n), format=rgbe.GPU_FORMAT[request.storage])
-        fb = gpu.types.GPUFrameBuffer(color_slots=(self.cube,))
+        self._cube = gpu.types.GPUTexture((n, 6 * n), format=rgbe.GPU_FORMAT[request.storage])
+        fb = gpu.types.GPUFrameBuffer(color_slots=(self._cube,))
         sh = sl.shader(cube_from_latlong_spec(request.storage))
 
         def bind(s):
@@ -157,6 +196,10 @@ class GPUProbe:
             s.uniform_float("rotation", float(request.rotation))
 
         sl.draw_fullscreen(sh, fb, n, 6 * n, bind)
+        # what the lookups read: the cube padded (cube_common.glsl "Padded atlases"); the
+        # unpadded one is dropped and made again only when asked for (the `cube` property)
+        self.env = pad_atlases(self._cube, ((n, 0, 0),), rgbe.GPU_FORMAT[request.storage])
+        self._cube = None
         self.build_ms = (time.perf_counter() - t0) * 1e3
         self.irr = None
         self.irradiance_method = None
@@ -167,6 +210,7 @@ class GPUProbe:
         self.irradiance_error = None
         self._irr_by_method: dict = {}
         self.pref = None  # GGX prefiltered levels (ensure_glossy), built only when asked for
+        self.pref_padded = None  # ... and padded, as ggx.glsl reads them
         self._pref_atlas = None  # their fp64 atlas (core/ggx.py prefilter_atlas)
         self._pref_chain = None
         self.glossy_levels: set = set()
@@ -175,6 +219,15 @@ class GPUProbe:
         self.glossy_cached = 0  # ... and read from the disk cache
         self.mips = None  # the mip chain's atlas (ensure_mips), built only when asked for
         self.mips_ms = 0.0
+
+    @property
+    def cube(self):
+        """The radiance cube unpadded (n x 6n, the probe's storage): the mip chain's source and
+        what tests read; made from the padded ``env`` the first time it is asked for."""
+        if self._cube is None:
+            n = int(self.request.cube_size)
+            self._cube = pad_atlases(self.env, ((n, 0, 0),), rgbe.GPU_FORMAT[self.storage], unpad=True)
+        return self._cube
 
     # --- mip chain ------------------------------------------------------------------------
     def ensure_mips(self):
@@ -190,6 +243,7 @@ class GPUProbe:
             offsets, (w, h) = footprint.mip_layout(n)
             atlas = gpu.types.GPUTexture((w, h), format=rgbe.GPU_FORMAT[self.storage])
             atlas_fb = gpu.types.GPUFrameBuffer(color_slots=(atlas,))
+            kept = self._cube is not None  # the unpadded cube: made for this build only
             src, storage = self.cube, self.storage
             for (x, y), m in zip(offsets, footprint.level_sizes(n)[1:]):
                 level = gpu.types.GPUTexture((m, 6 * m), format="RGBA32F")
@@ -201,6 +255,8 @@ class GPUProbe:
                                                                      s.uniform_int("mip_origin", o)), x=x, y=y)
                 src, storage = level, "FP32"
             self.mips = atlas
+            if not kept:
+                self._cube = None
             self.mips_ms = (time.perf_counter() - t0) * 1e3
         return self.mips
 
@@ -223,7 +279,7 @@ class GPUProbe:
             else:
                 cube = np.asarray(data["cube"], np.float32)  # (6, m, m, 3)
                 m = cube.shape[1]
-                tex = _upload_rgba32f(cube.reshape(6 * m, m, 3))
+                tex = pad_atlases(_upload_rgba32f(cube.reshape(6 * m, m, 3)), ((m, 0, 0),))  # padded
             estimate = core_irr.ErrorEstimate(self.image.pixels, method, data, rotation)
             hit = self._irr_by_method[method] = (tex, data, (time.perf_counter() - t0) * 1e3, estimate)
         self.irr, self.irradiance_data, self.irradiance_ms, self.irradiance_error = hit
@@ -264,6 +320,9 @@ class GPUProbe:
             self.pref = _upload_rgba32f(self._pref_atlas.astype(np.float32))
             if todo and method == "GPU":
                 self._prefilter_gpu(todo)
+            # what the lookups read: every level padded (cube_common.glsl "Padded atlases")
+            self.pref_padded = pad_atlases(self.pref, [(ggx.LEVEL_SIZES[k], ggx.atlas_rows(k), padded_rows(k))
+                                                       for k in range(1, len(ggx.LEVEL_SIZES))])
             self.glossy_built += len(todo)
             self.glossy_levels |= need
             self.glossy_ms += (time.perf_counter() - t0) * 1e3
@@ -316,7 +375,7 @@ class GPUProbe:
         """The textures of GLOSSY_SAMPLERS (after :meth:`ensure_glossy`)."""
         if self.pref is None or not _DFG:
             raise RuntimeError("probe glossy levels not built: call ensure_glossy() first")
-        return {"pref": self.pref, "dfg": _DFG[0]}
+        return {"pref": self.pref_padded, "dfg": _DFG[0]}
 
     def samplers(self, irradiance: bool = False, footprint: bool = False) -> dict:
         """The textures of a shader built with PROBE_SAMPLERS, by sampler name, and with
@@ -325,7 +384,7 @@ class GPUProbe:
         shader declares are ever bound: GPUShader.uniform_sampler does not check the name and
         binds slot -1 for a missing one, which can crash Blender. ``footprint``: a shader with
         FOOTPRINT_SAMPLERS, which also gets the mip chain (after :meth:`ensure_mips`)."""
-        out = {"env": self.cube}
+        out = {"env": self.env}
         if footprint:
             if self.mips is None:
                 raise RuntimeError("probe mip chain not built: call ensure_mips() first")
@@ -342,11 +401,15 @@ class GPUProbe:
         irr = 0
         for tex, _data, _ms, _estimate in self._irr_by_method.values():
             irr += tex.width * tex.height * 16
-        if self.pref is not None:
-            irr += self.pref.width * self.pref.height * 16
+        for tex in (self.pref, self.pref_padded):
+            if tex is not None:
+                irr += tex.width * tex.height * 16
+        bpt = rgbe.BYTES_PER_TEXEL[self.storage]
         if self.mips is not None:
-            irr += self.mips.width * self.mips.height * rgbe.BYTES_PER_TEXEL[self.storage]
-        return rgbe.cube_bytes(n, self.storage) + irr
+            irr += self.mips.width * self.mips.height * bpt
+        if self._cube is not None:  # the unpadded cube, once asked for (mip chain, tests)
+            irr += rgbe.cube_bytes(n, self.storage)
+        return self.env.width * self.env.height * bpt + irr
 
     @property
     def info(self) -> dict:

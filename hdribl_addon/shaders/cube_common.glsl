@@ -73,6 +73,29 @@ void cube_bilinear_face(int face, vec2 st, int n, out ivec2 t00, out ivec2 t10, 
   t11 = cube_atlas_texel(face, p + ivec2(1, 1), n);
 }
 
+/* Padded atlases. The atlases the lookups read (the radiance cube, the GGX levels, the
+ * irradiance cube) are stored padded: face f of size n in rows [f (n + 2), (f + 1) (n + 2)),
+ * columns [0, n + 2), its texel p at (p.x + 1, p.y + 1 + f (n + 2)), and the one-texel border
+ * around it holding the texel that cube_atlas_texel re-projects there (shaders/cube_pad_frag.glsl
+ * copies them). The four texels of cube_bilinear_face are then t00 + (0 | 1, 0 | 1) with no
+ * re-projection per lookup: the same texels, the same values (llvmpipe runs both sides of
+ * cube_atlas_texel's branch for every texel, measured 21-29 ms of the one-mesh 1080p frame's
+ * scene pass). */
+ivec2 cube_padded_texel(int face, ivec2 p, int n)
+{
+  return p + ivec2(1, 1 + face * (n + 2));
+}
+
+/* cube_bilinear_face on a padded atlas of face size n: t00 (t10 = t00 + (1, 0), t01 = t00 +
+ * (0, 1), t11 = t00 + (1, 1)) and the weights w. */
+void cube_bilinear_padded(int face, vec2 st, int n, out ivec2 t00, out vec2 w)
+{
+  vec2 xy = st * float(n) - 0.5;
+  vec2 f = floor(xy);
+  w = xy - f;
+  t00 = cube_padded_texel(face, ivec2(f), n);
+}
+
 /* The same for direction d (its face and st from cube_face_st); probe_sample.glsl
  * probe_radiance_lod selects the face once for the levels it reads. */
 void cube_bilinear(vec3 d, int n, out ivec2 t00, out ivec2 t10, out ivec2 t01, out ivec2 t11, out vec2 w)

@@ -2,26 +2,28 @@
  * core/ggx.py builds both textures and is the fp64 reference of every function here.
  *
  * pref: the prefiltered radiance levels of ROUGHNESS_LEVELS[1:] (0.1, 0.2, ..., 1.0), each a
- *       6-face atlas of GGX_SIZES[k - 1] texels per side, stacked top to bottom in one
- *       texture (core/ggx.py prefilter_atlas); level 0 is the radiance cube (probe_radiance).
+ *       6-face atlas of GGX_SIZES[k - 1] texels per side, padded (cube_common.glsl "Padded
+ *       atlases"), stacked top to bottom in one texture (gpu/probe_gpu.py pad_levels, from
+ *       core/ggx.py prefilter_atlas); level 0 is the radiance cube (probe_radiance).
  * dfg:  (A, B) over (n.v, roughness), DFG_SIZE^2 texels at centres (i + 0.5) / size
  *       (core/ggx.py dfg_table). Both are read with texelFetch and filtered by hand in fp32. */
 
 const int GGX_SIZE_TABLE[GGX_LEVELS - 1] = GGX_SIZES;
-const int GGX_ROW_TABLE[GGX_LEVELS - 1] = GGX_ROWS;  /* level k's first row: 6 (n_1 + ... + n_(k-1)) */
+const int GGX_ROW_TABLE[GGX_LEVELS - 1] = GGX_ROWS;  /* level k's first row: 6 (n_1 + 2 + ... + n_(k-1) + 2) */
 const float GGX_ROUGHNESS_TABLE[GGX_LEVELS] = GGX_ROUGHNESS;
 
 /* Seamless bilinear lookup of prefiltered level k >= 1 at a direction's face and face
- * coordinates st (cube_face_st): the radiance cube's own filter, cube_bilinear_face, shifted to
- * the level's first row GGX_ROW_TABLE[k - 1] (a constant table, no loop over the levels). */
+ * coordinates st (cube_face_st): the radiance cube's own filter on the padded levels
+ * (cube_bilinear_padded, cube_common.glsl), shifted to the level's first row in `pref`,
+ * GGX_ROW_TABLE[k - 1] (a constant table, no loop over the levels). */
 vec3 ggx_level_face(int face, vec2 st, int k)
 {
-  ivec2 t00, t10, t01, t11;
+  ivec2 t;
   vec2 w;
-  cube_bilinear_face(face, st, GGX_SIZE_TABLE[k - 1], t00, t10, t01, t11, w);
-  ivec2 o = ivec2(0, GGX_ROW_TABLE[k - 1]);
-  return mix(mix(texelFetch(pref, t00 + o, 0).rgb, texelFetch(pref, t10 + o, 0).rgb, w.x),
-             mix(texelFetch(pref, t01 + o, 0).rgb, texelFetch(pref, t11 + o, 0).rgb, w.x), w.y);
+  cube_bilinear_padded(face, st, GGX_SIZE_TABLE[k - 1], t, w);
+  t.y += GGX_ROW_TABLE[k - 1];
+  return mix(mix(texelFetch(pref, t, 0).rgb, texelFetch(pref, t + ivec2(1, 0), 0).rgb, w.x),
+             mix(texelFetch(pref, t + ivec2(0, 1), 0).rgb, texelFetch(pref, t + ivec2(1, 1), 0).rgb, w.x), w.y);
 }
 
 /* P(d, roughness): linear in roughness between the two levels around it

@@ -3,8 +3,9 @@
  * reference. Needs cube_common.glsl and the sampler `irr`, which holds either
  *   SH9 (texture 9 x 1): texel k = Â_l w_l L_lm (core/sh.py irradiance_coeffs: the cosine
  *       lobe's zonal factors π, 2π/3, π/4 times Filament's deringing window, R&H 2001), or
- *   the report's convolution cube (an m x 6m atlas of E at texel centres), read with the
- *       same seamless bilinear filter as the radiance cube.
+ *   the report's convolution cube (an m x 6m atlas of E at texel centres, padded:
+ *       cube_common.glsl "Padded atlases"), read with the same seamless bilinear filter as
+ *       the radiance cube.
  * The texture's height tells them apart (a uniform branch), so one shader serves both; the
  * scene pass compiles only its probe's method (PROBE_IRR_SH9 / PROBE_IRR_CONVOLUTION, below). */
 
@@ -28,11 +29,13 @@ vec3 irr_sh9(vec3 n)
 
 vec3 irr_cube(vec3 d)
 {
-  ivec2 t00, t10, t01, t11;
+  int face;
+  vec2 st = cube_face_st(d, face);
+  ivec2 t;
   vec2 w;
-  cube_bilinear(d, textureSize(irr, 0).x, t00, t10, t01, t11, w);
-  return mix(mix(texelFetch(irr, t00, 0).rgb, texelFetch(irr, t10, 0).rgb, w.x),
-             mix(texelFetch(irr, t01, 0).rgb, texelFetch(irr, t11, 0).rgb, w.x), w.y);
+  cube_bilinear_padded(face, st, textureSize(irr, 0).x - 2, t, w);  /* padded (cube_common.glsl) */
+  return mix(mix(texelFetch(irr, t, 0).rgb, texelFetch(irr, t + ivec2(1, 0), 0).rgb, w.x),
+             mix(texelFetch(irr, t + ivec2(0, 1), 0).rgb, texelFetch(irr, t + ivec2(1, 1), 0).rgb, w.x), w.y);
 }
 
 /* PROBE_IRR_SH9 / PROBE_IRR_CONVOLUTION (gpu/pipeline.py, from the probe's irradiance method):

@@ -26,13 +26,21 @@ vec3 probe_fetch(ivec2 t)
   return probe_decode(texelFetch(env, t, 0));
 }
 
+/* env is padded (cube_common.glsl "Padded atlases"): the cube's face size is 2 less. */
+int probe_face_size()
+{
+  return textureSize(env, 0).x - 2;
+}
+
 #if defined(PROBE_RGBE_NAIVE_FILTER) && defined(PROBE_RGBE)
 vec3 probe_radiance(vec3 d)
 {
   int face;
   vec2 st = cube_face_st(d, face);
-  /* atlas coordinate: face f covers v in [f / 6, (f + 1) / 6] */
-  vec4 q = textureLod(env, vec2(st.x, (st.y + float(face)) / 6.0), 0.0) * RGBE_UNORM;
+  /* padded atlas coordinate: face f's texels from (1, 1 + f (n + 2)), n + 2 = the width */
+  float m = float(textureSize(env, 0).x);
+  vec2 a = vec2(st.x * (m - 2.0) + 1.0, st.y * (m - 2.0) + 1.0 + float(face) * m) / vec2(m, 6.0 * m);
+  vec4 q = textureLod(env, a, 0.0) * RGBE_UNORM;
   if (q.a < 0.5) {
     return vec3(0.0);
   }
@@ -42,10 +50,11 @@ vec3 probe_radiance(vec3 d)
 /* Level 0, the cube itself: seamless bilinear on decoded texels, d's face and st given. */
 vec3 probe_radiance_finest_face(int face, vec2 st)
 {
-  ivec2 t00, t10, t01, t11;
+  ivec2 t;
   vec2 w;
-  cube_bilinear_face(face, st, textureSize(env, 0).x, t00, t10, t01, t11, w);
-  return mix(mix(probe_fetch(t00), probe_fetch(t10), w.x), mix(probe_fetch(t01), probe_fetch(t11), w.x), w.y);
+  cube_bilinear_padded(face, st, probe_face_size(), t, w);
+  return mix(mix(probe_fetch(t), probe_fetch(t + ivec2(1, 0)), w.x),
+             mix(probe_fetch(t + ivec2(0, 1)), probe_fetch(t + ivec2(1, 1)), w.x), w.y);
 }
 
 vec3 probe_radiance_finest(vec3 d)
@@ -68,7 +77,7 @@ ivec2 probe_level_origin(int k, out int m)
    * x = n_1, y = 6 (n_2 + ... + n_(k-1)) = 6 (S(k - 1) - n_1) with S(j) = n_1 + ... + n_j =
    * (n - bitCount(n)) - (q - bitCount(q)), q = n >> j (sum over all j >= 1 of floor(x / 2^j) is
    * x - bitCount(x)): closed form, no loop. */
-  int n = textureSize(env, 0).x;
+  int n = probe_face_size();
   int q = n >> (k - 1);
   m = n >> k;
   int rows = 6 * ((n - bitCount(n)) - (q - bitCount(q)) - (n >> 1));
@@ -98,7 +107,7 @@ vec3 probe_radiance_mip(int k, int face, vec2 st)
  * from 4.15 x to 2.67 x the CPU time of AA off (README "Probe Filtering"). */
 vec3 probe_radiance_lod_face(int face, vec2 st, float lod)
 {
-  int top = findMSB(textureSize(env, 0).x);
+  int top = findMSB(probe_face_size());
   lod = (lod >= 0.0) ? min(lod, float(top)) : 0.0;
   int k = int(floor(lod));
   float f = lod - float(k);
@@ -132,7 +141,7 @@ float probe_footprint_lod_face(int face, vec3 d, vec3 dx, vec3 dy)
   vec3 cx = cross(d, dx), cy = cross(d, dy);
   float g2 = max(dot(cx, cx) - cx[i] * cx[i], dot(cy, cy) - cy[i] * cy[i]);
   float ma = max(abs(d[i]), 1e-30);
-  return log2(float(textureSize(env, 0).x) * sqrt(max(g2, 0.0)) / (2.0 * ma * ma));
+  return log2(float(probe_face_size()) * sqrt(max(g2, 0.0)) / (2.0 * ma * ma));
 }
 
 float probe_footprint_lod(vec3 d, vec3 dx, vec3 dy)
