@@ -301,6 +301,12 @@ def eevee_baseline(ctx):
     mesh["eevee1"] = bench_frame.timed_renders(min(ctx.repeat, 3), hdribl=False)
     mesh["eevee_over_hdribl"] = mesh["eevee1"]["ms"] / mesh["hdribl"]["ms"]
     mesh["eevee_over_hdribl_cpu"] = mesh["eevee1"]["cpu_ms"] / mesh["hdribl"]["cpu_ms"]
+    # the same two engines alternating render by render (EEVEE's time swings by up to 2x
+    # between runs of this machine): the median of the per-round ratios
+    alt = bench_frame.alternating_renders(scene, {"hdribl": "HDRIBL", "eevee1": compat.eevee_engine_id()},
+                                          1 if ctx.quick else max(ctx.repeat, 5))
+    mesh["alternating"] = alt
+    mesh["eevee_over_hdribl_alternating"] = alt["ratios"]["eevee1"]["median"]
     # the floor under any frame of this size: HDRIBL with nothing but the background (no mesh),
     # and an engine that only writes a black float image into the render result
     scene.render.engine = "HDRIBL"

@@ -122,6 +122,36 @@ def timed_renders(repeat: int, hdribl: bool = True) -> dict:
                 post_pass_ms={k: round(v, 2) for k, v in last.stats["post"]["pass_ms"].items()})
 
 
+def alternating_renders(scene, engines: dict, rounds: int) -> dict:
+    """Warm renders of ``scene`` by each engine of ``engines`` (label -> bl_idname), one per
+    engine per round, alternating (the order rotated each round) after one warm-up each, so
+    that a change of the machine's load meets every engine alike -> {label: dict(ms, cpu_ms,
+    wall=[...])} and ``ratios``: {label: per-round ms / the first label's ms, and their
+    median}. Each round's ratio compares two renders a few seconds apart."""
+    import bpy
+
+    labels = list(engines)
+    wall = {k: [] for k in labels}
+    cpu = {k: [] for k in labels}
+    for k in labels:
+        scene.render.engine = engines[k]
+        bpy.ops.render.render()
+    for r in range(max(1, rounds)):
+        for k in labels[r % len(labels):] + labels[:r % len(labels)]:
+            scene.render.engine = engines[k]
+            t, c = time.perf_counter(), time.process_time()
+            bpy.ops.render.render()
+            wall[k].append((time.perf_counter() - t) * 1e3)
+            cpu[k].append((time.process_time() - c) * 1e3)
+    out = {k: dict(ms=statistics.median(wall[k]), cpu_ms=statistics.median(cpu[k]),
+                   wall=[round(x, 1) for x in wall[k]]) for k in labels}
+    base = wall[labels[0]]
+    out["ratios"] = {k: dict(per_round=[round(b / a, 2) for a, b in zip(base, wall[k])],
+                             median=statistics.median(b / a for a, b in zip(base, wall[k])))
+                     for k in labels[1:]}
+    return out
+
+
 def slope(pixels, ms) -> float:
     """Least-squares slope of log(ms) against log(pixels): 1 = time proportional to pixels."""
     return float(np.polyfit(np.log(np.asarray(pixels, float)), np.log(np.asarray(ms, float)), 1)[0])
@@ -314,6 +344,15 @@ def _section_eevee(results, rep) -> str:
                               ["EEVEE, 1 sample", m["eevee1"]["ms"], m["eevee1"]["cpu_ms"], m["eevee_over_hdribl"]]])
                  + f"\n**EEVEE 1 sample / HDR IBL on the one-mesh frame: {m['eevee_over_hdribl']:.1f} x wall, "
                  f"{m['eevee_over_hdribl_cpu']:.1f} x CPU** (target 20 x).\n")
+        alt = m.get("alternating")
+        if alt:
+            ratio = alt["ratios"]["eevee1"]
+            text += ("\nThe same two engines alternating render by render, the order swapped each round (EEVEE's "
+                     "1-sample time swings by up to 2 x between runs on this machine, so one engine's burst "
+                     "after the other's can land on different load): HDR IBL "
+                     f"{', '.join(f'{x:.0f}' for x in alt['hdribl']['wall'])} ms, EEVEE "
+                     f"{', '.join(f'{x:.0f}' for x in alt['eevee1']['wall'])} ms; per-round ratios "
+                     f"{', '.join(f'{x:.1f}' for x in ratio['per_round'])}: **median {ratio['median']:.1f} x**.\n")
     f = r.get("floor")
     if f:
         e = (m or r)["eevee1"]

@@ -4,23 +4,18 @@ material, GLOSSY roughness 0.5 read through the fitted two-lookup lobe). Importe
 
     python scripts/bench.py --case glossy_frame [--repeat 8]
 
-glossy_frame  the frame with this tree's shaders/ggx.glsl and probe_irradiance.glsl and, where
-              git can show revision BEFORE (before issue 17's fifth round: level rows summed
-              in a loop per lookup, the face and face coordinates found per level, the
-              level-0 probe lookup run beside every prefiltered one, both irradiance methods
-              run per pixel), with BEFORE's two files swapped in through shader_lib.glsl;
-              also this tree's without GGX_NO_LEVEL0 (after_level0: the level-0 side of
-              ggx_prefiltered compiled) and without PROBE_IRR_* (after_irr_branch: both
-              irradiance methods compiled, picked per pixel). Alternating rounds of one
-              process (order rotated): wall / CPU ms of the frame and its scene pass
-              (sync-timed); the HDR image of each against this tree's (pixels changed, max
-              and median relative change).
+glossy_frame  the frame with this tree's shaders, and the same without GGX_NO_LEVEL0
+              (after_level0: the level-0 side of ggx_prefiltered compiled) and without
+              PROBE_IRR_* (after_irr_branch: both irradiance methods compiled, picked per
+              pixel). Alternating rounds of one process (order rotated): wall / CPU ms of the
+              frame and its scene pass (sync-timed); the HDR image of each against this
+              tree's (pixels changed, max and median relative change). (The shaders before
+              issue 17's fifth round were compared here too while their texture layout was
+              the current one: docs/REPORT.md, bench_frame.py OPTIMISATIONS.)
 """
 from __future__ import annotations
 
-import os
 import statistics
-import subprocess
 import time
 from dataclasses import replace
 
@@ -28,44 +23,23 @@ import numpy as np
 
 from bench_lib import case
 
-BEFORE = "2a40973"  # main before issue 17's fifth round (the probe lookups of ggx.glsl, probe_irradiance.glsl)
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-SHADERS = ("ggx.glsl", "probe_irradiance.glsl")
-
-
-def _before_sources(rev: str) -> dict | None:
-    """BEFORE's probe lookup shaders by file name, None where git cannot show them."""
-    try:
-        return {name: subprocess.run(["git", "-C", ROOT, "show", f"{rev}:hdribl_addon/shaders/{name}"],
-                                     capture_output=True, text=True, check=True, timeout=30).stdout
-                for name in SHADERS}
-    except (OSError, subprocess.SubprocessError):
-        return None
-
 
 @case("glossy_frame", gpu=False)
 def glossy_frame(ctx) -> dict:
-    """The one-mesh frame with this tree's ggx.glsl and (where git shows it) BEFORE's: medians
-    of ``--repeat`` rounds, the two variants alternating, their order rotated per round."""
+    """The one-mesh frame with this tree's shaders and two variants of them: medians of
+    ``--repeat`` rounds, the variants alternating, their order rotated per round."""
     import bpy
 
     import bench_frame
     from hdribl_addon import frames
     from hdribl_addon.engine import final_pipeline
     from hdribl_addon.gpu import pipeline
-    from hdribl_addon.gpu import shader_lib as sl
 
     w, h = (160, 90) if ctx.quick else (ctx.width, ctx.height)
     scene = bench_frame.frame_scene(w, h, kind="mesh")
     pipe = final_pipeline()
-    old = _before_sources(BEFORE)
-    state = dict(on=False, level0=False, irr=False)
-    real_glsl, real_spec = sl.glsl, pipeline.mesh_spec
-
-    def glsl(name):
-        return old[name] if state["on"] and name in SHADERS else real_glsl(name)
+    state = dict(level0=False, irr=False)
+    real_spec = pipeline.mesh_spec
 
     def mesh_spec(material, probe_defines=()):  # a define of its own, so the shader cache keeps both
         s = real_spec(material, probe_defines)
@@ -73,18 +47,18 @@ def glossy_frame(ctx) -> dict:
             return replace(s, defines=tuple(d for d in s.defines if not d[0].startswith("PROBE_IRR_")) + (("BENCH_IRR", 1),))
         if state["level0"]:  # this tree's shader with its level-0 side compiled (no GGX_NO_LEVEL0)
             return replace(s, defines=tuple(d for d in s.defines if d[0] != "GGX_NO_LEVEL0") + (("BENCH_LEVEL0", 1),))
-        return replace(s, defines=s.defines + (("BENCH_BEFORE", 1),)) if state["on"] else s
+        return s
 
-    variants = ["after", "after_level0", "after_irr_branch"] + (["before"] if old is not None else [])
+    variants = ["after", "after_level0", "after_irr_branch"]
     times = {k: dict(ms=[], cpu_ms=[], scene_ms=[]) for k in variants}
     images = {}
-    sl.glsl, pipeline.mesh_spec = glsl, mesh_spec
+    pipeline.mesh_spec = mesh_spec
     frames.capture_images(True)
     pipe.sync_timing = True
     try:
         for r in range(max(1, ctx.repeat) + 1):  # round 0: warm-up (shaders, targets) and the images
             for name in variants[r % len(variants):] + variants[:r % len(variants)]:
-                state["on"], state["level0"], state["irr"] = name == "before", name == "after_level0", name == "after_irr_branch"
+                state["level0"], state["irr"] = name == "after_level0", name == "after_irr_branch"
                 t, c = time.perf_counter(), time.process_time()
                 bpy.ops.render.render()
                 wall, cpu = (time.perf_counter() - t) * 1e3, (time.process_time() - c) * 1e3
@@ -97,7 +71,7 @@ def glossy_frame(ctx) -> dict:
     finally:
         pipe.sync_timing = False
         frames.capture_images(False)
-        sl.glsl, pipeline.mesh_spec = real_glsl, real_spec
+        pipeline.mesh_spec = real_spec
     rows = {k: {f: round(statistics.median(v), 1) for f, v in t.items()} for k, t in times.items()}
     ref = images["after"][..., :3].astype(np.float64)
     for name in rows:
@@ -105,12 +79,7 @@ def glossy_frame(ctx) -> dict:
         rel = np.abs(a - ref).sum(-1) / np.maximum(ref.sum(-1), 1e-6)
         rows[name]["vs_after"] = dict(finite=bool(np.isfinite(a).all()), changed_px=int((rel > 0).sum()),
                                       rel_max=float(rel.max()), rel_median=float(np.median(rel)))
-    out = dict(ms=rows["after"]["ms"], ref_ms=None, size=[w, h], rows=rows,
-               before=BEFORE if old is not None else None)
-    if old is not None:
-        b, a = rows["before"], rows["after"]
-        out.update(irr_branch_over_after_scene=round(rows["after_irr_branch"]["scene_ms"] / a["scene_ms"], 3),
-                   level0_over_after_scene=round(rows["after_level0"]["scene_ms"] / a["scene_ms"], 3),
-                   before_over_after_scene=round(b["scene_ms"] / a["scene_ms"], 3),
-                   before_over_after_cpu=round(b["cpu_ms"] / a["cpu_ms"], 3))
-    return out
+    a = rows["after"]
+    return dict(ms=a["ms"], ref_ms=None, size=[w, h], rows=rows,
+                irr_branch_over_after_scene=round(rows["after_irr_branch"]["scene_ms"] / a["scene_ms"], 3),
+                level0_over_after_scene=round(rows["after_level0"]["scene_ms"] / a["scene_ms"], 3))
