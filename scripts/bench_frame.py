@@ -292,6 +292,24 @@ OPTIMISATIONS = (
      "none: HDR image bit-identical (0 of 2.07 M pixels changed, every variant; GPU-vs-fp64 bounds unchanged)"),
 )
 
+OPTIMISATIONS += (
+    ("an unchanged mesh is not extracted again (`scene.py mesh_arrays`: the arrays read from Blender fingerprinted "
+     "with BLAKE2b; a final render's new evaluated copy of the same mesh keeps its arrays, version and GPU batches)",
+     "one-mesh 1080p frame: bridge 17.4 -> 7.3 ms (the Blender reads and the hash remain), mesh sync 2.6 -> 0.3 ms "
+     "(no re-upload); the demo frame keeps its ~35 ms of Blender's subdivision of Suzanne, made when its data is "
+     "first touched",
+     "none: the same arrays (tests/test_engine.py: an edited mesh is read again, its frame equals a cold start's bit for bit)"),
+    ("padded cube atlases (radiance cube, GGX levels, irradiance cube): a one-texel border holding the texels the "
+     "seamless filter re-projects there (`shaders/cube_pad_frag.glsl`), so a bilinear lookup reads four "
+     "neighbouring texels with no per-texel re-projection (llvmpipe ran both sides of that branch for each of "
+     "the four texels of every lookup)",
+     "one-mesh 1080p frame, alternating processes, idle machine: scene pass min 78-91 -> 53-54 ms, frame wall min "
+     "234-247 -> 191-203 ms; memory: +(4n + 4) texels per face, the unpadded cube made only for the mip chain's "
+     "build and dropped after it",
+     "HDR against before: max 7.2e-6 relative (fp32 rounding of the same weights), 0 display 8-bit steps; the demo "
+     "frame's glass (chaotic exit search) up to 2.7e-4, one pixel one step; every GPU-vs-fp64 bound unchanged"),
+)
+
 # Candidates measured and left out (the same frame, one process each, variants in rotated order;
 # the machine was shared, load 4-6: compare the numbers within a row only).
 NOT_ADOPTED = (
@@ -308,6 +326,9 @@ NOT_ADOPTED = (
      "4.5e-5 (U_1)"),
     ("blur specialised per axis; reduction in 3 passes instead of 6", "71.3 vs 72.8 ms; 32.1 vs 32.4 ms",
      "none; up to 4.8e-7 relative in Lw (another summation order)"),
+    ("no depth pre-pass for the one-mesh frame (a single closed, culled mesh cannot cover itself)",
+     "scene pass min 61.6 with vs 59.7 ms without, medians 66.0 / 70.1 (10 alternating rounds, idle): within the "
+     "noise, so no special case", "none"),
     ("NaN guard", "one float32 sum of the 1080p display image: 1.9 ms of the 18 ms result write, the rest "
      "Blender's `foreach_set` (3/4 of it the first touch of the result's fresh memory) and `end_result`",
      "kept: exact"),
