@@ -326,6 +326,11 @@ NOT_ADOPTED = (
      "4.5e-5 (U_1)"),
     ("blur specialised per axis; reduction in 3 passes instead of 6", "71.3 vs 72.8 ms; 32.1 vs 32.4 ms",
      "none; up to 4.8e-7 relative in Lw (another summation order)"),
+    ("the scene pass's HDR target in RGBA16F (half the bytes written by the scene pass and read by the "
+     "luminance, histogram, bloom and final passes)",
+     "one-mesh 1080p frame, 8 alternating rounds in one process: wall min 222.5 vs 210.8 ms (RGBA32F), "
+     "medians 299 / 314 (noisy): no faster (llvmpipe converts each texel to and from half)",
+     "55 k display pixels one 8-bit step off, relative up to 5.9e-4; and a sun above 65504 would overflow"),
     ("no depth pre-pass for the one-mesh frame (a single closed, culled mesh cannot cover itself)",
      "scene pass min 61.6 with vs 59.7 ms without, medians 66.0 / 70.1 (10 alternating rounds, idle): within the "
      "noise, so no special case", "none"),
