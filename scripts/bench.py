@@ -304,7 +304,7 @@ def eevee_baseline(ctx):
     # the same two engines alternating render by render (EEVEE's time swings by up to 2x
     # between runs of this machine): the median of the per-round ratios
     alt = bench_frame.alternating_renders(scene, {"hdribl": "HDRIBL", "eevee1": compat.eevee_engine_id()},
-                                          1 if ctx.quick else max(ctx.repeat, 5))
+                                          1 if ctx.quick else max(2 * ctx.repeat, 10))
     mesh["alternating"] = alt
     mesh["eevee_over_hdribl_alternating"] = alt["ratios"]["eevee1"]["median"]
     # the floor under any frame of this size: HDRIBL with nothing but the background (no mesh),

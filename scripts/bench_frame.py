@@ -378,7 +378,9 @@ def _section_eevee(results, rep) -> str:
                      "after the other's can land on different load): HDR IBL "
                      f"{', '.join(f'{x:.0f}' for x in alt['hdribl']['wall'])} ms, EEVEE "
                      f"{', '.join(f'{x:.0f}' for x in alt['eevee1']['wall'])} ms; per-round ratios "
-                     f"{', '.join(f'{x:.1f}' for x in ratio['per_round'])}: **median {ratio['median']:.1f} x**.\n")
+                     f"{', '.join(f'{x:.1f}' for x in ratio['per_round'])}: **median {ratio['median']:.1f} x** "
+                     f"(range {min(ratio['per_round']):.1f}-{max(ratio['per_round']):.1f}; ratio of the medians "
+                     f"{alt['eevee1']['ms'] / alt['hdribl']['ms']:.1f} x).\n")
     f = r.get("floor")
     if f:
         e = (m or r)["eevee1"]
