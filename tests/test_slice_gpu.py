@@ -91,3 +91,42 @@ def test_background_matches_cube_pipeline_reference(gpu_run, bundled_hdris, view
     # 3.2x (were 5e-4 and 2e-2)
     assert np.median(err) < 2e-4, np.median(err)
     assert np.percentile(err, 99.9) < 3e-3
+
+
+def _padded_reference(cube: np.ndarray) -> np.ndarray:
+    """fp64 statement of the padded layout (cube_common.glsl "Padded atlases") of an unpadded
+    cube (6, n, n, c) [face, row t, column s]: texel q in -1 .. n of each face holds the texel
+    that the direction of its centre falls on (the OpenGL face rule, nearest, clamped into the
+    face): the face's own texel inside it, the neighbouring face's on the border."""
+    n = cube.shape[1]
+    q = (np.arange(-1, n + 1) + 0.5) / n
+    s, t = np.meshgrid(q, q)
+    out = []
+    for f in range(6):
+        g, ss, tt = cubemap.dir_to_face_st(cubemap.face_st_to_dir(f, s, t))
+        col = np.clip(np.floor(ss * n).astype(int), 0, n - 1)
+        row = np.clip(np.floor(tt * n).astype(int), 0, n - 1)
+        out.append(cube[g, row, col])
+    return np.stack(out)
+
+
+@pytest.mark.parametrize("storage", ["FP32", "RGBE8"])
+def test_padded_cube_holds_the_reprojected_border(gpu_run, bundled_hdris, storage):
+    """The cube the lookups read (probe.env, padded) against the fp64 padding of the unpadded
+    cube (probe.cube, taken out of it): every texel equal as stored, the border included; and
+    the face size the pipeline derives from it is the request's."""
+    from hdribl_addon.gpu import probe_gpu
+    from hdribl_addon.gpu import shader_lib as sl
+
+    path = [p for p in bundled_hdris if "forest" in p][0]
+    n = 32
+
+    def read():
+        probe = probe_gpu.GPUProbe(probe_io.load_probe(path), ProbeRequest(path=path, storage=storage, cube_size=n))
+        env, cube = sl.read_texture(probe.env), sl.read_texture(probe.cube)
+        return env, cube, probe_gpu.padded_face_size(probe.env)
+
+    env, cube, face = gpu_run(read)
+    assert face == n and env.shape == (6 * (n + 2), n + 2, 4) and cube.shape == (6 * n, n, 4)
+    ref = _padded_reference(cube.reshape(6, n, n, 4))
+    assert np.array_equal(env.reshape(6, n + 2, n + 2, 4), ref)

@@ -658,7 +658,8 @@ class Pipeline:
             cam_pos = list(cam.position) + [1.0]
         basis = np.zeros((4, 4))
         basis[:3, :3] = core_aa.jitter_ray_basis(cam.ray_basis(), dx, dy, w, h)
-        bg_spec = background_spec(background_defines(probe_defines, basis, w, h, samplers[False]["env"].width))
+        face = probe_gpu.padded_face_size(samplers[False]["env"])  # the cube's face size
+        bg_spec = background_spec(background_defines(probe_defines, basis, w, h, face))
         # whether this pass's background read the mip chain (stats['aa']['background_filtered'])
         self.background_filtered = _footprint(bg_spec.defines)
         background = {"ray_basis": basis, "bg_alpha": 0.0 if frame.transparent_background else 1.0}

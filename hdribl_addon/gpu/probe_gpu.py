@@ -135,6 +135,11 @@ def cube_pad_spec(unpad: bool = False) -> sl.ShaderSpec:
     )
 
 
+def padded_face_size(tex) -> int:
+    """The face size n of a padded one-atlas texture (the cube ``env``: (n + 2) x 6 (n + 2))."""
+    return int(tex.width) - 2
+
+
 def pad_atlases(src, levels, fmt: str = "RGBA32F", unpad: bool = False):
     """A new texture (format ``fmt``, as ``src``'s: texels are copied as stored) holding the
     6-face atlases ``levels`` of ``src`` padded (cube_common.glsl "Padded atlases") or, with
