@@ -526,21 +526,39 @@ def mesh_requests(materials) -> tuple:
 # keeps its arrays, its version (so the pipeline keeps its GPU batches, gpu/pipeline.py
 # _sync_meshes) and its orientation test. Bounded by triangles, least recently used dropped
 # first.
-_EXTRACTED: "collections.OrderedDict[bytes, MeshData]" = collections.OrderedDict()
-EXTRACTED_TRIANGLES = 4_000_000
+class _ExtractedMeshes:
+    """MeshData by fingerprint, at most ``limit`` triangles in all, least recently used
+    dropped first."""
+
+    def __init__(self, limit: int):
+        self.limit = limit
+        self._by_digest: "collections.OrderedDict[bytes, MeshData]" = collections.OrderedDict()
+        self._triangles = 0
+
+    def get(self, digest: bytes) -> MeshData | None:
+        hit = self._by_digest.get(digest)
+        if hit is not None:
+            self._by_digest.move_to_end(digest)
+        return hit
+
+    def put(self, digest: bytes, data: MeshData) -> None:
+        self._by_digest[digest] = data
+        self._triangles += len(data.positions) // 3
+        while self._triangles > self.limit and len(self._by_digest) > 1:
+            _digest, old = self._by_digest.popitem(last=False)
+            self._triangles -= len(old.positions) // 3
+
+    def clear(self) -> None:
+        self._by_digest.clear()
+        self._triangles = 0
+
+
+_EXTRACTED = _ExtractedMeshes(4_000_000)
 
 
 def clear_extracted() -> None:
-    """Forget the extracted meshes (pipeline.release_all)."""
+    """Forget the extracted meshes (hdribl_addon.release_gpu)."""
     _EXTRACTED.clear()
-
-
-def _keep_extracted(digest: bytes, data: MeshData) -> None:
-    _EXTRACTED[digest] = data
-    total = sum(len(d.positions) for d in _EXTRACTED.values()) // 3
-    while total > EXTRACTED_TRIANGLES and len(_EXTRACTED) > 1:
-        _g, old = _EXTRACTED.popitem(last=False)
-        total -= len(old.positions) // 3
 
 
 def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
@@ -567,19 +585,18 @@ def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
     cn = np.empty(len(mesh.loops) * 3, np.float32)
     mesh.corner_normals.foreach_get("vector", cn)  # smooth, flat and custom split normals
     n_loops = len(mesh.loops)
-    default = _uv_layer(mesh, "")
-    raw_uvs = {}  # UV map name -> its per-loop UVs ("" the default map; None: no UVs)
+    raw_uvs = {}  # UV map name ("" the default map) -> (its layer, per-loop UVs); None: no UVs
     for name in [""] + [name for _slot, name, _t in requests]:
-        layer = default if name == "" else _uv_layer(mesh, name)
         if name not in raw_uvs:
-            raw_uvs[name] = None if layer is None else (layer.name, _loop_uvs(layer, n_loops))
-    h = hashlib.blake2b(repr((tuple(requests), [(n, u and u[0]) for n, u in raw_uvs.items()])).encode(), digest_size=20)
+            layer = _uv_layer(mesh, name)
+            raw_uvs[name] = None if layer is None else (layer, _loop_uvs(layer, n_loops))
+    h = hashlib.blake2b(repr((tuple(requests), [(n, u and u[0].name) for n, u in raw_uvs.items()])).encode(),
+                        digest_size=20)
     for a in (loops, verts, mat_idx, co, cn) + tuple(u[1] for u in raw_uvs.values() if u is not None):
         h.update(a.tobytes())
     digest = h.digest()
     hit = _EXTRACTED.get(digest)
     if hit is not None:
-        _EXTRACTED.move_to_end(digest)
         return hit if hit.key == key else replace(hit, key=key)
     order = np.argsort(mat_idx, kind="stable")
     corner = (order[:, None] * 3 + np.arange(3)).ravel()
@@ -589,22 +606,18 @@ def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]) * 3
     ranges = tuple((int(s), int(a), int(c) * 3) for s, a, c in zip(slots, starts, counts))
     corner_loops = loops[corner]
-    layers = {}
+    # each map's UVs per triangle corner, once however many slots read it
+    uvs = {name: np.ascontiguousarray(u[1][corner_loops]) for name, u in raw_uvs.items() if u is not None}
+    layers = {name: uvs[name] for _slot, name, _t in requests if name and name in uvs}
     tangents = {}
     for _slot, name, tangent in requests:
-        layer = _uv_layer(mesh, name)
-        if layer is None:
-            continue
-        uv = _corner(raw_uvs[name][1], corner_loops)
-        if name:
-            layers[name] = uv
-        if tangent and name not in tangents:
-            tangents[name] = _corner_tangents(mesh, layer, corner_loops, pos, nor, uv)
+        if tangent and name in uvs and name not in tangents:
+            tangents[name] = _corner_tangents(mesh, raw_uvs[name][0], corner_loops, pos, nor, uvs[name])
     data = MeshData(key, version, np.ascontiguousarray(pos), np.ascontiguousarray(nor), ranges,
-                    uvs=None if raw_uvs[""] is None else _corner(raw_uvs[""][1], corner_loops),
+                    uvs=uvs.get(""),
                     requests=tuple(requests), uv_layers=layers, tangents=tangents,
                     orientation=culling.closed_orientation(co.reshape(-1, 3), verts.reshape(-1, 3)))
-    _keep_extracted(digest, data)
+    _EXTRACTED.put(digest, data)
     return data
 
 
@@ -625,10 +638,6 @@ def _loop_uvs(layer, n_loops: int) -> np.ndarray:
     # subdivision 2 with 5.0; bench_frame.py frame_passes)
     layer.uv.foreach_get("vector", uv)
     return uv.reshape(-1, 2)
-
-
-def _corner(per_loop: np.ndarray, corner_loops: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(per_loop[corner_loops])
 
 
 def _corner_tangents(mesh, layer, corner_loops, pos, nor, uv) -> np.ndarray:

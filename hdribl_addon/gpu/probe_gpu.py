@@ -37,6 +37,7 @@ from ..core import probe_io, probe_store, rgbe
 from ..core.scene_data import ProbeRequest
 from . import shader_lib as sl
 
+
 def padded_rows(k: int) -> int:
     """First row of GGX level k >= 1 in the padded levels (``pref`` as the shaders read it:
     shaders/cube_common.glsl "Padded atlases")."""
