@@ -19,16 +19,12 @@ for p in (ROOT, os.path.join(ROOT, "tests")):
         sys.path.insert(0, p)
 
 import cycles_reference as cr  # noqa: E402
-from hdribl_addon.core import ggx, irradiance  # noqa: E402
+from hdribl_addon.core import ggx  # noqa: E402
 
 METALS = [("metal_0.3", "forest.exr", 0.3, (0.95, 0.64, 0.54)),
           ("metal_0.45", "courtyard.exr", 0.45, (0.95, 0.95, 0.95)),
           ("metal_0.6", "city.exr", 0.6, (0.9, 0.9, 0.9))]
 SIZE = 96
-
-
-def _rel(a, b):
-    return np.abs(a - b).sum(-1) / b.sum(-1)
 
 
 def main(argv=None) -> int:
@@ -39,18 +35,14 @@ def main(argv=None) -> int:
     runs = [(int(k), float(c)) for k, c in (r.split(":") for r in args.runs.split(","))]
     print(f"{'case':<11} {'method':<18} {'median':>7} {'p90':>7} {'ratio':>7}")
     for name, hdri, rough, color in METALS:
-        _idx, v, n = cr.sphere_pixels(SIZE, args.stride)
-        src = cr.load_hdri(cr.bundled_hdri(hdri))
-        exact = ggx.specular_reference(irradiance.reduce_latlong(src, 128, 256), v, n, color, rough)
-        chain = ggx.latlong_chain(src)
-        nv = np.clip(-np.sum(n * v, -1), 0.0, 1.0)
-        albedo = ggx.split_sum(np.asarray(color), nv, np.full(nv.shape, rough))
-        r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
-        rows = [("split sum", albedo * ggx.prefilter(chain, r, rough))]
-        lookup = ggx.prefiltered_lookup(chain)
-        rows += [(f"sampled K={k} s={c:g}", albedo * ggx.sampled_lobe(v, n, rough, lookup, k, c)) for k, c in runs]
+        sp = cr.specular_sphere(hdri, rough, color, SIZE, args.stride)
+        exact = sp.exact
+        rows = [("split sum", sp.albedo * ggx.prefilter(sp.chain, sp.r, rough))]
+        lookup = ggx.prefiltered_lookup(sp.chain)
+        rows += [(f"sampled K={k} s={c:g}", sp.albedo * ggx.sampled_lobe(sp.v, sp.n, rough, lookup, k, c))
+                 for k, c in runs]
         for label, est in rows:
-            e = _rel(est, exact)
+            e = cr.relative_error(est, exact)
             print(f"{name:<11} {label:<18} {np.median(e):7.4f} {np.percentile(e, 90):7.4f} "
                   f"{est.sum() / exact.sum():7.4f}", flush=True)
     return 0

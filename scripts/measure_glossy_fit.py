@@ -20,7 +20,7 @@ for p in (ROOT, os.path.join(ROOT, "tests")):
         sys.path.insert(0, p)
 
 import cycles_reference as cr  # noqa: E402
-from hdribl_addon.core import ggx, ggx_fit, irradiance  # noqa: E402
+from hdribl_addon.core import ggx, ggx_fit  # noqa: E402
 
 # (name, hdri, roughness, F0): tests/test_glossy_cycles.py's spheres (a dielectric's F0 0.04)
 CASES = [("metal_0.3", "forest.exr", 0.3, (0.95, 0.64, 0.54)),
@@ -39,17 +39,13 @@ def errors(case, stride: int) -> dict:
     """{method: (median, p90, ratio)} of one (name, hdri, roughness, F0) case against
     specular_reference."""
     _name, hdri, rough, f0 = case
-    _idx, v, n = cr.sphere_pixels(SIZE, stride)
-    nv = np.clip(-np.sum(n * v, -1), 0.0, 1.0)
-    r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
-    src = cr.load_hdri(cr.bundled_hdri(hdri))
-    exact = ggx.specular_reference(irradiance.reduce_latlong(src, 128, 256), v, n, f0, rough)
-    lookup = ggx.prefiltered_lookup(ggx.latlong_chain(src))
-    albedo = ggx.split_sum(np.asarray(f0), nv, np.full(nv.shape, rough))
+    sp = cr.specular_sphere(hdri, rough, f0, SIZE, stride)
+    exact = sp.exact
+    lookup = ggx.prefiltered_lookup(sp.chain)
     out = {}
-    for label, est in (("split sum", albedo * lookup(r, np.full(len(r), rough))),
-                       ("fit", albedo * ggx_fit.radiance(v, n, rough, lookup))):
-        e = np.abs(est - exact).sum(-1) / exact.sum(-1)
+    for label, est in (("split sum", sp.albedo * lookup(sp.r, np.full(len(sp.r), rough))),
+                       ("fit", sp.albedo * ggx_fit.radiance(sp.v, sp.n, rough, lookup))):
+        e = cr.relative_error(est, exact)
         out[label] = (float(np.median(e)), float(np.percentile(e, 90)), float(est.sum() / exact.sum()))
     return out
 

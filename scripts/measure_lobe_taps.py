@@ -16,7 +16,7 @@ import numpy as np
 
 import measure_fis as mf  # noqa: E402  (puts the repository and tests/ on sys.path)
 import cycles_reference as cr  # noqa: E402
-from hdribl_addon.core import ggx, ggx_lobe, irradiance  # noqa: E402
+from hdribl_addon.core import ggx, ggx_lobe  # noqa: E402
 
 CASES = mf.METALS + [("diel_0.15", "forest.exr", 0.15, (0.04, 0.04, 0.04)),
                      ("diel_0.5", "city.exr", 0.5, (0.04, 0.04, 0.04))]
@@ -24,18 +24,14 @@ SWEEP_PROBES = ("city", "courtyard", "forest", "interior", "night", "studio", "s
 SWEEP_ROUGHNESS = (0.3, 0.45, 0.6, 0.8)
 
 
-def measure(name, hdri, rough, color, v, n, ks, out):
-    src = cr.load_hdri(cr.bundled_hdri(hdri))
-    exact = ggx.specular_reference(irradiance.reduce_latlong(src, 128, 256), v, n, color, rough)
-    chain = ggx.latlong_chain(src)
-    nv = np.clip(-np.sum(n * v, -1), 0.0, 1.0)
-    albedo = ggx.split_sum(np.asarray(color), nv, np.full(nv.shape, rough))
-    r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
-    rows = [("split sum", albedo * ggx.prefilter(chain, r, rough))]
-    lookup = ggx.prefiltered_lookup(chain)
-    rows += [(f"taps K={k}", albedo * ggx_lobe.lookup(v, n, rough, lookup, k)) for k in ks]
+def measure(name, hdri, rough, color, stride, ks, out):
+    sp = cr.specular_sphere(hdri, rough, color, mf.SIZE, stride)
+    exact = sp.exact
+    rows = [("split sum", sp.albedo * ggx.prefilter(sp.chain, sp.r, rough))]
+    lookup = ggx.prefiltered_lookup(sp.chain)
+    rows += [(f"taps K={k}", sp.albedo * ggx_lobe.lookup(sp.v, sp.n, rough, lookup, k)) for k in ks]
     for label, est in rows:
-        e = mf._rel(est, exact)
+        e = cr.relative_error(est, exact)
         out.append((name, label, np.median(e), np.percentile(e, 90), est.sum() / exact.sum()))
         print(f"{name:<16} {label:<10} {np.median(e):7.4f} {np.percentile(e, 90):7.4f} {out[-1][-1]:7.4f}",
               flush=True)
@@ -48,13 +44,12 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep", action="store_true", help="every bundled probe at SWEEP_ROUGHNESS")
     args = ap.parse_args(argv)
     ks = [int(k) for k in args.taps.split(",")]
-    _idx, v, n = cr.sphere_pixels(mf.SIZE, args.stride)
     print(f"{'case':<16} {'method':<10} {'median':>7} {'p90':>7} {'ratio':>7}")
     out = []
     cases = CASES if not args.sweep else [(f"{p}_{r}", p + ".exr", r, (0.9, 0.9, 0.9))
                                           for p in SWEEP_PROBES for r in SWEEP_ROUGHNESS]
     for case in cases:
-        measure(*case, v, n, ks, out)
+        measure(*case, args.stride, ks, out)
     return 0
 
 

@@ -33,6 +33,7 @@ import math
 import os
 import sys
 import tempfile
+from types import SimpleNamespace
 
 import bpy  # noqa: I001  (bpy first: it puts bmesh on the path)
 import bmesh
@@ -200,6 +201,29 @@ def sphere_pixels(size: int, stride: int, radius: float = 0.9):
     o = np.asarray(CAMERA_LOCATION, np.float64)
     b = v @ o
     return idx, v, o + (-b - np.sqrt(b * b - (o @ o - 1.0)))[:, None] * v
+
+
+def specular_sphere(hdri: str, roughness: float, f0, size: int, stride: int) -> SimpleNamespace:
+    """The GGX specular layer of F0 ``f0`` and ``roughness`` on sphere_pixels(size, stride)
+    under the bundled ``hdri``, in fp64: ``idx``, ``v``, ``n`` (sphere_pixels), ``nv`` (n.v
+    clamped), ``r`` (the mirror direction), ``chain`` (core/ggx.py latlong_chain), ``albedo``
+    (the DFG albedo, split_sum) and ``exact`` (the layer integrated over the probe,
+    specular_reference): what the glossy measurement scripts and tests/test_glossy_cycles.py
+    compare their estimates with."""
+    from hdribl_addon.core import ggx, irradiance
+
+    idx, v, n = sphere_pixels(size, stride)
+    src = load_hdri(bundled_hdri(hdri))
+    nv = np.clip(-np.sum(n * v, -1), 0.0, 1.0)
+    return SimpleNamespace(
+        idx=idx, v=v, n=n, nv=nv, r=v - 2.0 * np.sum(n * v, -1, keepdims=True) * n,
+        chain=ggx.latlong_chain(src), albedo=ggx.split_sum(np.asarray(f0), nv, np.full(nv.shape, roughness)),
+        exact=ggx.specular_reference(irradiance.reduce_latlong(src, 128, 256), v, n, f0, roughness))
+
+
+def relative_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per-pixel L1 error of RGB ``a`` relative to ``b``."""
+    return np.abs(a - b).sum(-1) / b.sum(-1)
 
 
 def _new_empty_scene(name: str):

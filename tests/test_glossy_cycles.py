@@ -104,22 +104,15 @@ def test_rough_metal_error_is_the_split_sum(renders, name):
     Smith, the same multiple-scattering factor), agrees with Cycles' Principled metal; the split
     sum's n = v = r prefilter times the DFG albedo (fp64, core/ggx.py prefilter) is 9-12 % off it,
     the render (the fitted two-lookup lobe, GLOSSY_FIT) a third of that."""
-    from hdribl_addon.core import ggx, irradiance
+    from hdribl_addon.core import ggx
 
     _n, hdri, _metallic, roughness, color = [c for c in CASES if c[0] == name][0]
     ours, ref = renders[name]
-    idx, v, n = cr.sphere_pixels(SIZE, 6)  # ~450 of the disc's pixels
-    src = cr.load_hdri(cr.bundled_hdri(hdri))
-    exact = ggx.specular_reference(irradiance.reduce_latlong(src, 128, 256), v, n, color, roughness)
-    nv = np.clip(-np.sum(n * v, -1), 0.0, 1.0)
-    r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
-    split = ggx.split_sum(np.asarray(color), nv, np.full(nv.shape, roughness)) \
-        * ggx.prefilter(ggx.latlong_chain(src), r, roughness)
+    sp = cr.specular_sphere(hdri, roughness, color, SIZE, 6)  # ~450 of the disc's pixels
+    exact, idx = sp.exact, sp.idx
+    split = sp.albedo * ggx.prefilter(sp.chain, sp.r, roughness)
     cyc, got = ref[idx[:, 0], idx[:, 1], :3], ours[idx[:, 0], idx[:, 1], :3]
-
-    def rel(a, b):
-        return np.abs(a - b).sum(-1) / b.sum(-1)
-
+    rel = cr.relative_error
     e_cyc, e_split, e_ours = rel(exact, cyc), rel(split, exact), rel(got, exact)
     ratio = (exact @ LUMA).sum() / (cyc @ LUMA).sum()
     print(f"{name}: exact GGX vs Cycles median {np.median(e_cyc):.4f}, ratio {ratio:.4f}; vs exact: split sum "
