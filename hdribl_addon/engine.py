@@ -14,6 +14,7 @@ import bpy
 import numpy as np
 
 from . import frames
+from . import heap
 from . import scene as bridge
 from .core import afterimage as core_afterimage
 from .core import antialias as core_aa
@@ -219,6 +220,8 @@ def render_final(engine, final: FinalRender, depsgraph) -> None:
         engine.report({"WARNING"}, f"HDR IBL: {bad + bad_hdr} non-finite values replaced by 0")
     result.stats["nonfinite_replaced"] = bad + bad_hdr
     write_hdr = bool(depsgraph.scene.hdribl.use_hdr_pass)
+    # Blender's frame-sized result buffers reused from the heap, not fresh pages (heap.py)
+    result.stats["heap_tuned"] = heap.keep_frame_buffers()
     if write_hdr:
         engine.add_pass(HDR_PASS, 4, "RGBA")
     rr = engine.begin_result(0, 0, w, h)  # result coordinates start at the border's corner

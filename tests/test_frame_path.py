@@ -167,3 +167,36 @@ def test_depth_prepass_changes_no_value(gpu_run):
     assert np.isfinite(out[True].hdr).all()
     assert (out[True].hdr[..., 3] == 1.0).all()  # every pixel written (opaque film: meshes or background)
     assert np.array_equal(out[True].hdr, out[False].hdr) and np.array_equal(out[True].display, out[False].display)
+
+
+def test_result_buffers_come_from_the_heap(addon):
+    """A warm 1920 x 1080 final render writes Blender's two frame-sized result buffers (the
+    engine's result and the render result it is merged into, 33.2 MB each) without a page fault
+    per 4 KiB page: heap.py keeps glibc from serving them with fresh mmap pages each frame.
+    Measured (bpy 5.0, this machine): 1-16 minor faults per warm render with it, 16 170-16 210
+    without (HDRIBL_HEAP_TUNING=0), two buffers x 8100 pages."""
+    import platform
+    import resource
+    import sys
+
+    from hdribl_addon import frames
+    from helpers import camera_scene
+
+    if not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc":
+        pytest.skip("the heap tuning is for glibc on Linux")
+    scene = camera_scene(_forest(), 1920, 1080, 32)
+    s = scene.hdribl
+    s.exposure_mode, s.use_bloom, s.use_vignette, s.aa_mode = "MANUAL", False, False, "NONE"
+    was = frames.capturing()
+    try:
+        frames.capture_images(False)  # as a user's render: no copies of the images kept
+        bpy.ops.render.render()  # cold: shaders, targets, the heap grown once
+        faults = []
+        for _ in range(2):
+            before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+            bpy.ops.render.render()
+            faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+    finally:
+        frames.capture_images(was)
+    assert frames.of_scene(scene).last.stats["heap_tuned"] is True
+    assert max(faults) < 2000, faults
