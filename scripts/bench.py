@@ -265,6 +265,10 @@ def exposure_curve(ctx):
                 max_gap_vs_144fps_after_pan=gap)
 
 
+# eevee_baseline's one-mesh frame look by look: (exposure mode, bloom, vignette)
+LOOKS = {"none": ("MANUAL", False, False), "auto": ("AUTO", False, False), "auto_bloom": ("AUTO", True, False)}
+
+
 @case("eevee_baseline", gpu=False, default=False)
 def eevee_baseline(ctx):
     """Opt-in (~2 min at 1080p): EEVEE at 1 and 16 samples against HDRIBL's full frame (scene +
@@ -307,6 +311,18 @@ def eevee_baseline(ctx):
                                           1 if ctx.quick else max(2 * ctx.repeat, 10))
     mesh["alternating"] = alt
     mesh["eevee_over_hdribl_alternating"] = alt["ratios"]["eevee1"]["median"]
+    # the one-mesh frame look by look: what AUTO exposure, the bloom and the vignette add to the
+    # scene pass, the tone-map pass, the read-back and the result write
+    scene.render.engine = "HDRIBL"
+    s = scene.hdribl
+    saved = s.exposure_mode, s.use_bloom, s.use_vignette
+    mesh["looks"] = {}
+    try:
+        for key, look in LOOKS.items():
+            s.exposure_mode, s.use_bloom, s.use_vignette = look
+            mesh["looks"][key] = bench_frame.timed_renders(ctx.repeat)
+    finally:
+        s.exposure_mode, s.use_bloom, s.use_vignette = saved
     # the floor under any frame of this size: HDRIBL with nothing but the background (no mesh),
     # and an engine that only writes a black float image into the render result
     scene.render.engine = "HDRIBL"

@@ -381,6 +381,19 @@ def _section_eevee(results, rep) -> str:
                      f"{', '.join(f'{x:.1f}' for x in ratio['per_round'])}: **median {ratio['median']:.1f} x** "
                      f"(range {min(ratio['per_round']):.1f}-{max(ratio['per_round']):.1f}; ratio of the medians "
                      f"{alt['eevee1']['ms'] / alt['hdribl']['ms']:.1f} x).\n")
+    looks = (m or {}).get("looks")
+    if looks:
+        e = m["eevee1"]
+        names = (("none", "MANUAL exposure, no bloom, no vignette"), ("auto", "+ AUTO exposure (percentile key)"),
+                 ("auto_bloom", "+ bloom"))
+        rows = [[label, looks[k]["ms"], looks[k]["cpu_ms"], e["ms"] / looks[k]["ms"],
+                 looks[k]["pass_ms"].get("post", 0.0)] for k, label in names if k in looks]
+        rows.append(["+ vignette (the frame above)", m["hdribl"]["ms"], m["hdribl"]["cpu_ms"], m["eevee_over_hdribl"],
+                     m["hdribl"]["pass_ms"].get("post", 0.0)])
+        text += ("\nThe one-mesh frame look by look, same run (the scene pass, the tone-map pass, the read-back "
+                 "and the result write are in every row; the post column is the chain's submission time, "
+                 "which includes the wait for the scene pass when AUTO exposure reads its statistics back):\n\n"
+                 + rep.table(["one-mesh frame", "wall ms", "CPU ms", "EEVEE 1 sample / this", "post ms"], rows))
     f = r.get("floor")
     if f:
         e = (m or r)["eevee1"]
