@@ -575,16 +575,18 @@ def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
         return MeshData(key, version, np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32), (),
                         requests=tuple(requests))
     loops = np.empty(nt * 3, np.int32)
-    verts = np.empty(nt * 3, np.int32)
-    mat_idx = np.empty(nt, np.int32)
     tris.foreach_get("loops", loops)
-    tris.foreach_get("vertices", verts)
-    tris.foreach_get("material_index", mat_idx)
+    n_loops = len(mesh.loops)
+    # each triangle corner's vertex and each triangle's slot through the mesh's attribute arrays
+    # (_corner_verts, _triangle_slots): the same values as loop_triangles' "vertices" and
+    # "material_index", which go through a wrapper per triangle (1.8 + 1.4 ms against ~0.7 ms
+    # for the 16k-triangle bench sphere)
+    verts = _corner_verts(mesh, n_loops)[loops]
+    mat_idx = _triangle_slots(mesh, nt)
     co = np.empty(len(mesh.vertices) * 3, np.float32)
     mesh.vertices.foreach_get("co", co)
-    cn = np.empty(len(mesh.loops) * 3, np.float32)
+    cn = np.empty(n_loops * 3, np.float32)
     mesh.corner_normals.foreach_get("vector", cn)  # smooth, flat and custom split normals
-    n_loops = len(mesh.loops)
     raw_uvs = {}  # UV map name ("" the default map) -> (its layer, per-loop UVs); None: no UVs
     for name in [""] + [name for _slot, name, _t in requests]:
         if name not in raw_uvs:
@@ -619,6 +621,31 @@ def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
                     orientation=culling.closed_orientation(co.reshape(-1, 3), verts.reshape(-1, 3)))
     _EXTRACTED.put(digest, data)
     return data
+
+
+def _corner_verts(mesh, n_loops: int) -> np.ndarray:
+    """(n_loops,) int32 vertex index of each corner: the mesh's ``.corner_vert`` attribute (one
+    copy), or the loops' ``vertex_index`` where a mesh lacks it."""
+    out = np.empty(n_loops, np.int32)
+    attr = mesh.attributes.get(".corner_vert")
+    if attr is not None and attr.domain == "CORNER" and attr.data_type == "INT":
+        attr.data.foreach_get("value", out)
+    else:
+        mesh.loops.foreach_get("vertex_index", out)
+    return out
+
+
+def _triangle_slots(mesh, nt: int) -> np.ndarray:
+    """(nt,) int32 material slot of each loop triangle: its face's ``material_index`` attribute
+    (a mesh without one has every face in slot 0, as Blender reads it)."""
+    attr = mesh.attributes.get("material_index")
+    if attr is None or attr.domain != "FACE" or attr.data_type != "INT":
+        return np.zeros(nt, np.int32)
+    face = np.empty(len(mesh.polygons), np.int32)
+    attr.data.foreach_get("value", face)
+    tri_face = np.empty(nt, np.int32)
+    mesh.loop_triangle_polygons.foreach_get("value", tri_face)
+    return face[tri_face]
 
 
 def _uv_layer(mesh, name: str):

@@ -137,6 +137,17 @@ def test_modifiers_slots_and_instances_are_translated(addon, bundled_hdris):
     assert len(cube_mesh.positions) == 24 * 2 * 3  # subsurf level 1: 24 quads -> 48 triangles
     assert [r[0] for r in cube_mesh.ranges] == [0, 1, 2]
     assert sum(r[2] for r in cube_mesh.ranges) == len(cube_mesh.positions)
+    # each slot's range holds exactly the triangles Blender's loop triangles give that slot
+    # (their corner positions, as sets: the bridge sorts by slot)
+    ev = cube.evaluated_get(depsgraph).to_mesh()
+    ev.calc_loop_triangles()
+    co = np.array([v.co[:] for v in ev.vertices], np.float32)
+    for slot, start, count in cube_mesh.ranges:
+        want = sorted(tuple(np.round(co[list(t.vertices)], 5).ravel()) for t in ev.loop_triangles
+                      if t.material_index == slot)
+        got = sorted(tuple(np.round(cube_mesh.positions[i:i + 3], 5).ravel()) for i in range(start, start + count, 3))
+        assert got == want, slot
+    cube.evaluated_get(depsgraph).to_mesh_clear()
     ico_inst = [i for i in instances if i.mesh_key.startswith("Icosphere|")]
     assert len(ico_inst) == 2 and ico_inst[0].mesh_key == ico_inst[1].mesh_key  # one GPU buffer
     xs = sorted(i.matrix[0, 3] for i in ico_inst)
