@@ -310,6 +310,21 @@ OPTIMISATIONS += (
      "frame's glass (chaotic exit search) up to 2.7e-4, one pixel one step; every GPU-vs-fp64 bound unchanged"),
 )
 
+OPTIMISATIONS += (
+    ("Blender's frame-sized result buffers served from the heap (`hdribl_addon/heap.py`: glibc's mmap threshold "
+     "at its 32 MiB maximum and its trim threshold at 128 MiB, set once per process by the first final render; "
+     "`HDRIBL_HEAP_TUNING=0` turns it off)",
+     "1080p: a warm render's page faults ~16 200 -> 1-16, `foreach_set` 17 -> 5 ms, `end_result` 17 -> 7.5 ms, "
+     "the frame's result step 33-34 -> 19 ms (minima, three alternating process pairs, idle machine); frames above "
+     "2 097 152 pixels (33.5 MB of RGBA float) keep glibc's mmap path",
+     "none: the same values written; up to 128 MiB of freed heap stays with the process"),
+    ("each corner's vertex and each triangle's slot read through the mesh's attribute arrays (`.corner_vert`, "
+     "the faces' `material_index` by `loop_triangle_polygons`) instead of `loop_triangles`' per-triangle wrappers",
+     "one-mesh 1080p frame: bridge 7.8 -> 4.3 ms (the 16k-triangle sphere: 1.8 + 1.4 ms of wrapper reads -> ~0.7 ms)",
+     "none: the same indices (compared on 4.5 / 5.0 / 5.3 with n-gons and three slots; tests/test_scene_translation.py "
+     "checks each slot's triangles against Blender's loop triangles)"),
+)
+
 # Candidates measured and left out (the same frame, one process each, variants in rotated order;
 # the machine was shared, load 4-6: compare the numbers within a row only).
 NOT_ADOPTED = (
@@ -337,6 +352,11 @@ NOT_ADOPTED = (
     ("NaN guard", "one float32 sum of the 1080p display image: 1.9 ms of the 18 ms result write, the rest "
      "Blender's `foreach_set` (3/4 of it the first touch of the result's fresh memory) and `end_result`",
      "kept: exact"),
+    ("bloom level 1's blur as a compute shader with a sliding window along each axis (each invocation 4, 8 or 16 "
+     "outputs: ~2 fetches per output instead of 9, no shared memory, no barrier)",
+     "960 x 540 level, both axes, minima of 9: 17.9-23.6 ms against 19.8-25.4 ms for the two fragment passes "
+     "(run to run spread larger than the difference): llvmpipe's per-invocation cost and the image stores, not the "
+     "fetches, bound it", "none (bit-identical)"),
 )
 
 
