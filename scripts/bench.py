@@ -266,7 +266,8 @@ def exposure_curve(ctx):
 
 
 # eevee_baseline's one-mesh frame look by look: (exposure mode, bloom, vignette)
-LOOKS = {"none": ("MANUAL", False, False), "auto": ("AUTO", False, False), "auto_bloom": ("AUTO", True, False)}
+LOOKS = {"none": ("MANUAL", False, False), "auto": ("AUTO", False, False), "auto_bloom": ("AUTO", True, False),
+         "full": ("AUTO", True, True)}
 
 
 @case("eevee_baseline", gpu=False, default=False)
@@ -312,15 +313,19 @@ def eevee_baseline(ctx):
     mesh["alternating"] = alt
     mesh["eevee_over_hdribl_alternating"] = alt["ratios"]["eevee1"]["median"]
     # the one-mesh frame look by look: what AUTO exposure, the bloom and the vignette add to the
-    # scene pass, the tone-map pass, the read-back and the result write
-    scene.render.engine = "HDRIBL"
+    # scene pass, the tone-map pass, the read-back and the result write (the looks alternating)
     s = scene.hdribl
     saved = s.exposure_mode, s.use_bloom, s.use_vignette
-    mesh["looks"] = {}
+
+    def look(values):
+        def setup():
+            s.exposure_mode, s.use_bloom, s.use_vignette = values
+        return setup
+
     try:
-        for key, look in LOOKS.items():
-            s.exposure_mode, s.use_bloom, s.use_vignette = look
-            mesh["looks"][key] = bench_frame.timed_renders(ctx.repeat)
+        mesh["looks"] = bench_frame.alternating_renders(
+            scene, {k: "HDRIBL" for k in LOOKS}, 1 if ctx.quick else max(2 * ctx.repeat, 10),
+            setups={k: look(v) for k, v in LOOKS.items()})
     finally:
         s.exposure_mode, s.use_bloom, s.use_vignette = saved
     # the floor under any frame of this size: HDRIBL with nothing but the background (no mesh),

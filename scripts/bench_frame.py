@@ -122,23 +122,30 @@ def timed_renders(repeat: int, hdribl: bool = True) -> dict:
                 post_pass_ms={k: round(v, 2) for k, v in last.stats["post"]["pass_ms"].items()})
 
 
-def alternating_renders(scene, engines: dict, rounds: int) -> dict:
+def alternating_renders(scene, engines: dict, rounds: int, setups: dict | None = None) -> dict:
     """Warm renders of ``scene`` by each engine of ``engines`` (label -> bl_idname), one per
     engine per round, alternating (the order rotated each round) after one warm-up each, so
     that a change of the machine's load meets every engine alike -> {label: dict(ms, cpu_ms,
     wall=[...])} and ``ratios``: {label: per-round ms / the first label's ms, and their
-    median}. Each round's ratio compares two renders a few seconds apart."""
+    median}. Each round's ratio compares two renders a few seconds apart. ``setups``: label ->
+    a callable that sets the scene up for that label's renders (after its engine is set)."""
     import bpy
 
     labels = list(engines)
     wall = {k: [] for k in labels}
     cpu = {k: [] for k in labels}
-    for k in labels:
+
+    def use(k):
         scene.render.engine = engines[k]
+        if setups and k in setups:
+            setups[k]()
+
+    for k in labels:
+        use(k)
         bpy.ops.render.render()
     for r in range(max(1, rounds)):
         for k in labels[r % len(labels):] + labels[:r % len(labels)]:
-            scene.render.engine = engines[k]
+            use(k)
             t, c = time.perf_counter(), time.process_time()
             bpy.ops.render.render()
             wall[k].append((time.perf_counter() - t) * 1e3)
@@ -402,18 +409,16 @@ def _section_eevee(results, rep) -> str:
                      f"(range {min(ratio['per_round']):.1f}-{max(ratio['per_round']):.1f}; ratio of the medians "
                      f"{alt['eevee1']['ms'] / alt['hdribl']['ms']:.1f} x).\n")
     looks = (m or {}).get("looks")
-    if looks:
+    if looks and "full" in looks:
         e = m["eevee1"]
         names = (("none", "MANUAL exposure, no bloom, no vignette"), ("auto", "+ AUTO exposure (percentile key)"),
-                 ("auto_bloom", "+ bloom"))
-        rows = [[label, looks[k]["ms"], looks[k]["cpu_ms"], e["ms"] / looks[k]["ms"],
-                 looks[k]["pass_ms"].get("post", 0.0)] for k, label in names if k in looks]
-        rows.append(["+ vignette (the frame above)", m["hdribl"]["ms"], m["hdribl"]["cpu_ms"], m["eevee_over_hdribl"],
-                     m["hdribl"]["pass_ms"].get("post", 0.0)])
-        text += ("\nThe one-mesh frame look by look, same run (the scene pass, the tone-map pass, the read-back "
-                 "and the result write are in every row; the post column is the chain's submission time, "
-                 "which includes the wait for the scene pass when AUTO exposure reads its statistics back):\n\n"
-                 + rep.table(["one-mesh frame", "wall ms", "CPU ms", "EEVEE 1 sample / this", "post ms"], rows))
+                 ("auto_bloom", "+ bloom"), ("full", "+ vignette: the one-mesh frame"))
+        rows = [[label, looks[k]["ms"], looks[k]["cpu_ms"], looks[k]["ms"] / looks["none"]["ms"],
+                 e["ms"] / looks[k]["ms"]] for k, label in names]
+        text += ("\nThe one-mesh frame look by look, same run, the four looks alternating render by render "
+                 f"({len(looks['full']['wall'])} rounds, medians; the scene pass, the tone-map pass, the read-back "
+                 "and the result write are in every row):\n\n"
+                 + rep.table(["one-mesh frame", "wall ms", "CPU ms", "x the first row", "EEVEE 1 sample / this"], rows))
     f = r.get("floor")
     if f:
         e = (m or r)["eevee1"]
