@@ -359,6 +359,11 @@ NOT_ADOPTED = (
     ("NaN guard", "one float32 sum of the 1080p display image: 1.9 ms of the 18 ms result write, the rest "
      "Blender's `foreach_set` (3/4 of it the first touch of the result's fresh memory) and `end_result`",
      "kept: exact"),
+    ("indexed mesh batches (the corner soup's bit-identical corners merged with `np.unique`, drawn through an "
+     "index buffer: 8k vertex-shader runs instead of 48k for the bench sphere)",
+     "the 16k-triangle sphere scaled to a few pixels (its geometry cost alone, ~7.6 ms over the empty frame): scene "
+     "pass min 29.6 / 34.7 ms indexed against 36.7 / 33.1 ms (two alternating pairs of processes): within the "
+     "noise, and the merge would cost every mesh upload an O(n log n) sort", "none (the same vertices)"),
     ("bloom level 1's blur as a compute shader with a sliding window along each axis (each invocation 4, 8 or 16 "
      "outputs: ~2 fetches per output instead of 9, no shared memory, no barrier)",
      "960 x 540 level, both axes, minima of 9: 17.9-23.6 ms against 19.8-25.4 ms for the two fragment passes "
