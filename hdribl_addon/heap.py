@@ -23,6 +23,7 @@ tunables, and the call then changes nothing.
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import platform
 import sys
@@ -33,17 +34,10 @@ MMAP_THRESHOLD = 32 << 20  # glibc's upper bound (HEAP_MAX_SIZE / 2 on 64-bit): 
 TRIM_THRESHOLD = 128 << 20  # two freed 1080p buffers (66 MB) stay in the heap
 ENV = "HDRIBL_HEAP_TUNING"
 
-_state: dict = {}
 
-
+@functools.cache
 def keep_frame_buffers() -> bool:
     """Apply the heap tuning once per process; True if it is in effect (see the module doc)."""
-    if "applied" not in _state:
-        _state["applied"] = _apply()
-    return _state["applied"]
-
-
-def _apply() -> bool:
     if os.environ.get(ENV, "1").strip() == "0":
         return False
     if not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc":

@@ -315,9 +315,6 @@ OPTIMISATIONS += (
      "build and dropped after it",
      "HDR against before: max 7.2e-6 relative (fp32 rounding of the same weights), 0 display 8-bit steps; the demo "
      "frame's glass (chaotic exit search) up to 2.7e-4, one pixel one step; every GPU-vs-fp64 bound unchanged"),
-)
-
-OPTIMISATIONS += (
     ("Blender's frame-sized result buffers served from the heap (`hdribl_addon/heap.py`: glibc's mmap threshold "
      "at its 32 MiB maximum and its trim threshold at 128 MiB, set once per process by the first final render; "
      "`HDRIBL_HEAP_TUNING=0` turns it off)",
