@@ -1,4 +1,4 @@
-"""Geometry anti-aliasing (core/antialias.py, gpu/pipeline.py _scene_aa).
+"""Geometry anti-aliasing (core/antialias.py, gpu/scene_aa.py).
 
 The scene of issue 12: a mirror sphere under 'forest' at 96 x 96. The reference is the same
 engine with AA off and point lookups (no probe filtering) at 4 x the size (384 x 384),

@@ -528,7 +528,7 @@ MUTANTS = [
     Mutant("ggx_cache_key_without_rotation", A + "core/probe_store.py",
            '{image.key}:{float(rotation)!r}:{level}', '{image.key}:{level}', ("tests/test_ggx_gpu.py",),
            "prefiltered levels of one rotation served for another"),
-    # --- anti-aliasing (core/antialias.py, gpu/pipeline.py _scene_aa) ------------------------------
+    # --- anti-aliasing (core/antialias.py, gpu/scene_aa.py) ------------------------------
     Mutant("aa_resolve_divides_by_k", S + "aa/aa_resolve_frag.glsl",
            "out_color = sum / float(AA_FACTOR * AA_FACTOR);", "out_color = sum / float(AA_FACTOR);",
            ("tests/test_aa.py",), "supersampling resolve normalised by k instead of k x k"),
@@ -539,11 +539,11 @@ MUTANTS = [
            "    s[0, 2] = 2.0 * dx / width\n    s[1, 2] = 2.0 * dy / height",
            "    s[0, 2] = dx / width\n    s[1, 2] = dy / height", ("tests/test_aa.py",),
            "background rays jittered by half the offset (pixels vs NDC units)"),
-    Mutant("aa_accumulate_weight_off_by_one", A + "gpu/pipeline.py",
+    Mutant("aa_accumulate_weight_off_by_one", A + "gpu/scene_aa.py",
            '{"weight": 1.0 / (i + 1)}', '{"weight": 1.0 / (i + 2)}', ("tests/test_aa.py",),
            "running mean with the weight of the next sample"),
-    Mutant("aa_viewport_never_restarts", A + "gpu/pipeline.py",
-           "if key != self._accum_key or not progressive:", "if not progressive:", ("tests/test_aa.py",),
+    Mutant("aa_viewport_never_restarts", A + "gpu/scene_aa.py",
+           "if key != pipe._accum_key or not progressive:", "if not progressive:", ("tests/test_aa.py",),
            "the viewport keeps accumulating after the view moved"),
     # --- the final frame's fast path (issue 17: tests/test_frame_path.py) -------------------------
     Mutant("background_over_meshes", A + "gpu/pipeline.py", '''                           depth_test="LESS_EQUAL")''',
@@ -996,7 +996,7 @@ MUTANTS = [
     Mutant("aa_rotated_pattern_unused", A + "core/antialias.py",
            "    if aa.samples == 4 and not aa.grid and not aa.probe_filtering:\n", "    if False:\n",
            ("tests/test_aa.py",), "Jittered 4 samples the 2 x 2 grid again"),
-    Mutant("aa_pipeline_ignores_pattern", A + "gpu/pipeline.py", "offsets = core_aa.sample_offsets(aa)",
+    Mutant("aa_pipeline_ignores_pattern", A + "gpu/scene_aa.py", "offsets = core_aa.sample_offsets(aa)",
            "offsets = core_aa.jitter_offsets(aa.samples)",
            ("tests/test_aa.py::test_rotated_pattern_on_rendered_edges",
             "tests/test_aa.py::test_every_mode_lowers_the_error_against_the_4x4_reference"),

@@ -40,39 +40,14 @@ from . import glass_pass
 from . import instancing
 from . import materials as mats
 from . import probe_gpu
+from . import scene_aa
 from . import shader_lib as sl
+from .scene_aa import accumulation_key  # noqa: F401  (the engine reads it from here)
 from .meshes import MeshBatches, gl_matrix, normal_matrix
 from . import shadows as gpu_shadows
 from ..core import shadows as core_shadows
 from .passes import PassClock
 from .post import PostChain
-
-AA_ACCUMULATE = sl.ShaderSpec(
-    name="hdribl_aa_accumulate",
-    sources=("aa_accumulate_frag.glsl",),
-    samplers=((0, "FLOAT_2D", "acc"), (1, "FLOAT_2D", "sample_hdr")),
-    push=(("FLOAT", "weight"),),
-)
-
-
-def aa_resolve_spec(k: int) -> sl.ShaderSpec:
-    """The k x k box resolve of supersampling (shaders/aa/aa_resolve_frag.glsl)."""
-    return sl.ShaderSpec(name="hdribl_aa_resolve", sources=("aa_resolve_frag.glsl",),
-                         samplers=((0, "FLOAT_2D", "hdr_hi"),), defines=(("AA_FACTOR", int(k)),))
-
-
-def accumulation_key(frame: FrameData, aa, probe_token=None) -> tuple:
-    """Everything the scene pass reads, as a hashable key: while it stays the same the viewport
-    adds jitter samples to its running mean instead of starting again (the view stands still).
-    ``probe_token``: the identity of the GPU probe (a probe file rewritten on disk is a new
-    GPUProbe for the same ProbeRequest)."""
-    cam = frame.camera
-    insts = tuple((i.mesh_key, np.asarray(i.matrix, np.float64).tobytes(), i.materials) for i in frame.instances)
-    meshes = tuple(sorted((k, m.version) for k, m in frame.meshes.items()))
-    return (np.asarray(cam.view, np.float64).tobytes(), np.asarray(cam.projection, np.float64).tobytes(),
-            int(cam.width), int(cam.height), frame.probe, probe_token, insts, meshes,
-            bool(frame.transparent_background), aa, tuple(frame.lights), frame.shadows, frame.ao)
-
 
 def irradiance_defines(method: str) -> tuple:
     """The define that compiles only ``method``'s lookup into probe_irradiance (SH9 or
@@ -472,57 +447,8 @@ class Pipeline:
     # --- frame ----------------------------------------------------------------------------
     def _scene_aa(self, frame, draws, blocks, probe_defines, samplers, w: int, h: int, progressive: bool,
                   probe_token=None):
-        """The scene pass with the frame's anti-aliasing -> (HDR texture, its framebuffer,
-        stats['aa']).
-
-        NONE: one pass into the frame-size target. SUPERSAMPLE: one pass at k x the size
-        (k lowered until k w and k h fit the GPU's texture limit), then the k x k box resolve.
-        JITTER: one pass per sub-pixel offset (core/antialias.py jitter_offsets), averaged
-        (running mean) into a ping-pong pair; ``progressive`` (the viewport) adds one sample per call while accumulation_key stays
-        the same, and none once all are in (post only), so the view refines while it stands
-        still."""
-        aa = frame.aa.normalised()
-        if aa.mode == "SUPERSAMPLE":
-            k = core_aa.supersample_factor(aa.samples)
-            while k > 1 and k * max(w, h) > max_texture_size():
-                k -= 1
-            if k > 1:
-                hi, hi_fb = self._aa_target("ss", k * w, k * h, depth=True)
-                self._scene_pass(frame, draws, blocks, probe_defines, samplers, hi_fb, k * w, k * h)
-                out, out_fb = self._aa_target("resolved", w, h)
-                sl.draw_fullscreen(sl.shader(aa_resolve_spec(k)), out_fb, w, h,
-                                   lambda sh: sl.bind_inputs(sh, {"hdr_hi": hi}))
-                return out, out_fb, {"mode": aa.mode, "samples": k * k, "accumulated": k * k, "converged": True}
-        if aa.mode != "JITTER":
-            hdr, fb = self._targets(w, h)
-            self._scene_pass(frame, draws, blocks, probe_defines, samplers, fb, w, h)
-            return hdr, fb, {"mode": "NONE", "samples": 1, "accumulated": 1, "converged": True}
-        offsets = core_aa.sample_offsets(aa)
-        key = accumulation_key(frame, aa, probe_token)
-        if key != self._accum_key or not progressive:
-            self._accum_key, self._accum_count = key, 0
-        todo = 1 if progressive else aa.samples
-        acc = sl.shader(AA_ACCUMULATE)
-
-        def mean_target(j):  # the running mean after an odd / even count; "mean0" takes sample 1
-            return self._aa_target(f"mean{j}", w, h, depth=(j == 0))
-
-        for _ in range(min(todo, aa.samples - self._accum_count)):
-            i = self._accum_count  # 0-based sample index; the mean lives in "mean{i % 2}"
-            if i == 0:  # sample 1 straight into the mean
-                _tex, fb = mean_target(0)
-                self._scene_pass(frame, draws, blocks, probe_defines, samplers, fb, w, h, offsets[0])
-            else:
-                sample, sample_fb = self._aa_target("sample", w, h, depth=True)
-                self._scene_pass(frame, draws, blocks, probe_defines, samplers, sample_fb, w, h, offsets[i])
-                prev, _fb = mean_target((i - 1) % 2)
-                _tex, out_fb = mean_target(i % 2)
-                sl.draw_fullscreen(acc, out_fb, w, h, lambda sh: sl.bind_inputs(
-                    sh, {"acc": prev, "sample_hdr": sample}, {"weight": 1.0 / (i + 1)}))
-            self._accum_count += 1
-        n = self._accum_count
-        mean, mean_fb = mean_target((n - 1) % 2)
-        return mean, mean_fb, {"mode": aa.mode, "samples": aa.samples, "accumulated": n, "converged": n >= aa.samples}
+        """The scene pass with the frame's anti-aliasing (gpu/scene_aa.py scene_aa)."""
+        return scene_aa.scene_aa(self, frame, draws, blocks, probe_defines, samplers, w, h, progressive, probe_token)
 
     def render(self, frame: FrameData, read_hdr: bool = True, read_display: bool = True,
                progressive: bool = False, history_only: bool = False, reuse_arrays: bool = False) -> FrameResult:
