@@ -15,6 +15,9 @@ with the place that handles them: docs/platform.md has the measurements.
 | image format: multilayer EXR needs ``media_type``     | 5.0+           | :func:`set_image_format`             |
 | EEVEE's engine id ``BLENDER_EEVEE_NEXT``               | 4.2-4.5        | :func:`eevee_engine_id`              |
 | extension ``blender_version_min``                     | 4.2+ (format)  | blender_manifest.toml: 4.5.0         |
+| Light Probe > Sphere: type ``SPHERE`` (``CUBEMAP``    | 4.1+ / 4.0     | :func:`is_sphere_probe`              |
+|   before 4.1); ``intensity`` gone with EEVEE Next;    | (4.5, 5.0, 5.3 |   :func:`light_probe_intensity`      |
+|   influence/parallax/clip names the same (checked)    |   alike)       |                                      |
 | ``Action.fcurves`` gone: F-curves live in the layered | 5.0+           | :func:`action_fcurves`               |
 |   action's channelbags (4.4+ has both)                |                |                                      |
 
@@ -66,3 +69,16 @@ def alpha_clip_threshold(material) -> float:
     """The material's alpha-clip threshold: ``Material.alpha_threshold`` (the legacy
     blend-mode setting, still on 4.5 and 5.0), 0.5 where a version lacks it."""
     return float(getattr(material, "alpha_threshold", 0.5))
+
+
+def is_sphere_probe(probe) -> bool:
+    """Whether LightProbe data is a sphere (reflection) probe: type SPHERE since 4.1 (CUBEMAP
+    before). 4.5, 5.0 and 5.3 share influence_type, influence_distance, falloff, clip_start,
+    clip_end, use_custom_parallax, parallax_type and parallax_distance (checked on each)."""
+    return probe.type in ("SPHERE", "CUBEMAP")
+
+
+def light_probe_intensity(probe) -> float:
+    """The probe's radiance scale: ``LightProbe.intensity`` where a version has it (legacy
+    EEVEE), 1 on 4.5, 5.0 and 5.3, which have none."""
+    return float(getattr(probe, "intensity", 1.0))

@@ -30,7 +30,7 @@ from bpy.props import (
     StringProperty,
 )
 
-from .core import gtao, post_settings, probe_lights
+from .core import gtao, light_probe, post_settings, probe_lights
 from .core import shadows as core_shadows
 
 
@@ -68,6 +68,7 @@ AO_RESOLUTIONS = (
     ("HALF", "Half", "At half the frame's width and height; silhouettes take no occlusion where the coarser image saw another surface"),
     ("QUARTER", "Quarter", "At a quarter of the frame's width and height: cheapest, softest"),
 )
+LIGHT_PROBE_RESOLUTIONS = tuple((str(n), str(n), f"{n} x {n} texels per face") for n in light_probe.RESOLUTIONS)
 BRDFS = (
     ("MIRROR", "Mirror", "Perfect mirror: the probe seen in the reflection direction, tinted by the colour"),
     ("GLASS", "Glass", "Refraction and reflection mixed by Fresnel's term"),
@@ -337,6 +338,37 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         update=_tag_redraw,
     )
     # --- end of ambient occlusion ---------------------------------------------------------------
+    # --- light probes captured from the scene (issue 28, core/light_probe.py; README: Light Probes)
+    # Blender's Light Probe > Sphere objects, captured at 128 texels per face by default: a
+    # capture is six renders of that size (bench case light_probe, docs/measurements.md), and
+    # 128 is what a room's reflections on a sphere need at the issue's frame sizes
+    use_light_probes: BoolProperty(
+        name="Light Probes",
+        description="Capture each Light Probe > Sphere object (EEVEE's reflection probes) from the scene and let the surfaces within its influence reflect and be lit by it, blended with the world over its falloff. Viewport and final render alike",
+        default=True,
+        update=_tag_redraw,
+    )
+    light_probe_resolution: EnumProperty(
+        name="Resolution",
+        description="Texels per cube face of each capture (six renders of this size each)",
+        items=LIGHT_PROBE_RESOLUTIONS,
+        default=str(light_probe.DEFAULT_RESOLUTION),
+        update=_tag_redraw,
+    )
+    light_probe_auto_update: BoolProperty(
+        name="Auto Update",
+        description="Capture again whenever something within a probe's clip distance changed (meshes, transforms, materials, the world, the lights); off: keep the baked capture until Bake Light Probes",
+        default=True,
+        update=_tag_redraw,
+    )
+    light_probe_bake: IntProperty(
+        name="Bake",
+        description="Set by Bake Light Probes (a new value captures again) and Delete Light Probes (0: nothing baked)",
+        default=1,
+        min=0,
+        options={"HIDDEN"},
+    )
+    # --- end of the light probes ----------------------------------------------------------------
 
 
 _PROPERTY = {"FLOAT": FloatProperty, "INT": IntProperty, "BOOL": BoolProperty, "ENUM": EnumProperty,

@@ -12,6 +12,7 @@ import bpy
 import numpy as np
 
 from ..core.scene_data import NO_MATERIAL, CameraData, FrameData, InstanceData, MaterialData, MeshData
+from .light_probes import is_sphere_probe, light_probe_settings, local_probe
 from .lights import is_supported_lamp, sun_light
 from .materials import HOLDOUT, material_data, material_note
 from .meshes import curves_arrays, mesh_arrays, mesh_requests, pointcloud_arrays
@@ -26,7 +27,7 @@ GENERATED = {"CURVES": curves_arrays, "POINTCLOUD": pointcloud_arrays}
 OBJECT_DATA = (bpy.types.Mesh, bpy.types.Curve, bpy.types.MetaBall, bpy.types.Curves, bpy.types.PointCloud)
 # what HDR IBL does not draw, by object type: named once in the render report (unmodelled);
 # of the lamps only the point, spot and area ones (Sun lamps are drawn: bridge/lights.py)
-NOT_DRAWN = {"VOLUME": "volume", "LIGHT": "lamp"}
+NOT_DRAWN = {"VOLUME": "volume", "LIGHT": "lamp", "LIGHT_PROBE": "plane or volume light probe"}
 
 
 def camera_visibility(inst, view_layer, cache: dict) -> str:
@@ -63,7 +64,8 @@ def unmodelled(scene, types) -> list[str]:
         names = sorted(types.get(kind, ()))
         if names:
             shown = ", ".join(repr(n) for n in names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
-            why = ("only Sun lamps and the probe light the scene" if kind == "LIGHT" else "not drawn")
+            why = {"LIGHT": "only Sun lamps and the probe light the scene",
+                   "LIGHT_PROBE": "only sphere probes are captured"}.get(kind, "not drawn")
             out.append(f"{len(names)} {what}{'s' if len(names) > 1 else ''} ({shown}): {why}")
     if scene.render.use_motion_blur:
         out.append("motion blur is on: HDR IBL renders each frame at its instant, without blur")
@@ -87,7 +89,8 @@ def render_warnings(scene, object_types: dict | None = None) -> list[str]:
     if object_types is None:
         object_types = {}
         for obj in scene.objects:
-            if obj.type in NOT_DRAWN and not obj.hide_render and not is_supported_lamp(obj):
+            if obj.type in NOT_DRAWN and not obj.hide_render and not is_supported_lamp(obj) \
+                    and not is_sphere_probe(obj):
                 object_types.setdefault(obj.type, set()).add(obj.name)
     return scene_warnings(scene) + unmodelled(scene, object_types)
 
@@ -120,6 +123,7 @@ class SceneBridge:
         self.notes: list[str] = []  # material_note of the last frame's materials that ignore something
         self.object_types: dict[str, set] = {}  # the last frame's objects that are not drawn, by type
         self.lights: tuple = ()  # the last frame's Sun lamps (bridge/lights.py)
+        self.light_probes: tuple = ()  # the last frame's sphere probes (bridge/light_probes.py)
 
     def tag_updates(self, depsgraph) -> None:
         """From ``view_update``: mark the objects whose geometry changed, and every object that
@@ -157,9 +161,12 @@ class SceneBridge:
         visibility: dict = {}
         catcher = shadow_catcher(depsgraph.scene)
         self.object_types = {}  # type -> names of what is not drawn (unmodelled)
-        lights = []
+        lights, probes = [], []
         for inst in depsgraph.object_instances:
             obj = inst.object
+            if is_sphere_probe(obj):
+                probes.append(local_probe(obj, inst.matrix_world))
+                continue
             if is_supported_lamp(obj):
                 light = sun_light(obj, inst.matrix_world)
                 if light is not None:
@@ -199,11 +206,12 @@ class SceneBridge:
                         obj.to_mesh_clear()
                     self.extractions += 1
             instances.append(InstanceData(mesh_key=key, matrix=np.array(inst.matrix_world, dtype=np.float64),
-                                          materials=mats))
+                                          materials=mats, probe_visible=not obj.hide_probe_sphere))
         self._dirty = set()
         self._changed = False
         self._last = meshes, instances
         self.lights = tuple(lights)
+        self.light_probes = tuple(probes)
         return meshes, instances
 
     def _material(self, mat, seen: dict) -> MaterialData:
@@ -221,4 +229,4 @@ class SceneBridge:
                          meshes=meshes, instances=instances, time=time, dt=dt,
                          transparent_background=bool(scene.render.film_transparent),
                          aa=aa_settings(scene), lights=self.lights, shadows=shadow_settings(scene),
-                         ao=ao_settings(scene))
+                         ao=ao_settings(scene), light_probes=light_probe_settings(scene, self.light_probes))

@@ -153,6 +153,8 @@ class InstanceData:
     mesh_key: str
     matrix: np.ndarray  # (4, 4) float64, object -> world
     materials: tuple[MaterialData, ...]
+    # seen by sphere light probes' captures (Object > Visibility > Light Probes > Sphere)
+    probe_visible: bool = True
 
 
 @dataclass
@@ -255,6 +257,9 @@ class FrameData:
     shadows: ShadowSettings = ShadowSettings()
     # --- ambient occlusion of the probe's light (issue 26): core/gtao.py AOSettings; None: off
     ao: object = None
+    # --- Light Probe > Sphere objects captured from the scene (issue 28): core/light_probe.py
+    # LightProbeSettings; None: none (the frame renders as without the feature, bit for bit)
+    light_probes: object = None
 
 
 def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:

@@ -38,6 +38,7 @@ from . import background as bg_pass
 from . import depth_prepass
 from . import glass_pass
 from . import instancing
+from . import light_probes as lp_gpu
 from . import materials as mats
 from . import probe_gpu
 from . import scene_aa
@@ -172,6 +173,7 @@ class Pipeline:
         self.shadows = gpu_shadows.ShadowPass()  # the shadow atlas and the LightBlock
         self.frame_lights = gpu_shadows.FrameLights()  # the last frame's lights (gpu/shadows.py)
         self.ao = ao_gpu.AOPass()  # ambient occlusion's targets (issue 26)
+        self.light_probes = lp_gpu.LightProbePass(lambda: Pipeline(probes=self.probes))  # issue 28
         _LIVE_PIPELINES.add(self)
 
     def release(self) -> None:
@@ -191,6 +193,7 @@ class Pipeline:
         self.shadows.release()
         self.frame_lights = gpu_shadows.FrameLights()
         self.ao.release()
+        self.light_probes.release()
         self.probes.clear()
 
     # --- resources ------------------------------------------------------------------------
@@ -366,8 +369,8 @@ class Pipeline:
         # sends them column-major)
         lights = self.frame_lights
         ao_defines, ao_samplers = self.ao.inputs(w)
-        specs = [instancing.variant(mats.mesh_spec(mat, probe_defines, lights.defines, ao_defines), inst)
-                 for inst, _batch, mat, _cull in draws]
+        specs = [instancing.variant(self.light_probes.spec(mats.mesh_spec(mat, probe_defines, lights.defines, ao_defines),
+                                                           inst, mat), inst) for inst, _batch, mat, _cull in draws]
         cam = frame.camera
         dx, dy = float(jitter[0]), float(jitter[1])
         vp = core_aa.jitter_matrix(dx, dy, w, h) @ cam.projection @ cam.view
@@ -401,7 +404,7 @@ class Pipeline:
                 gpu.state.face_culling_set(cull or "NONE")
                 self.culled_draws += cull is not None
                 sh.bind()
-                own = instancing.bind_object(sh, inst, blocks)
+                own = {**instancing.bind_object(sh, inst, blocks), **self.light_probes.bind(sh, spec, inst)}
                 if any(name == "mblock" for _slot, _typ, name in spec.uniform_bufs):
                     sh.uniform_block("mblock", material_ubos[mat])
                 if any(name == "lblock" for _slot, _typ, name in spec.uniform_bufs):
@@ -488,6 +491,7 @@ class Pipeline:
             fp = aa.probe_filtering
             samplers = {False: probe.samplers(False, fp), True: probe.samplers(True, fp) if needs_irradiance else None,
                         "glossy": probe.glossy_samplers() if needs_glossy else None}
+            self.light_probes.prepare(frame, probe, needs_irradiance, rough)  # sphere probes (gpu/light_probes.py)
         with clock("shadows"):  # the directional lights (probe's and Sun lamps) and their shadow maps
             self.frame_lights = self._lights_pass(frame, probe, draws, blocks)
         with clock("ao", lambda: self.ao.framebuffer if self.ao.in_use else None):  # GTAO of the probe's light, when frame.ao asks (gpu/ao.py)
@@ -514,7 +518,7 @@ class Pipeline:
                  "lights": [(li.source, li.name, li.direction, li.color, li.angle) for li in self.frame_lights.lights],
                  "shadow_maps": len(self.frame_lights.frames),
                  "read_back": [name for name, a in (("hdr", hdr_np), ("display", disp_np)) if a is not None],
-                 "post": post_stats.as_dict(), "aa": aa_stats,
+                 "post": post_stats.as_dict(), "aa": aa_stats, "light_probes": self.light_probes.stats,
                  # the scene pass's draw calls; instanced: of those, the instance groups' (one
                  # call per material range for all their instances, gpu/instancing.py)
                  "draws": {"calls": len(draws), "instanced": sum(isinstance(d[0], instancing.InstanceGroup) for d in draws),
