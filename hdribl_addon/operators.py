@@ -171,7 +171,36 @@ class HDRIBL_OT_probe_open(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (HDRIBL_OT_bake_exposure, HDRIBL_OT_keyframe_exposure, HDRIBL_OT_fix_color_management,
+class HDRIBL_OT_light_probes_bake(_SceneOperator, bpy.types.Operator):
+    bl_idname = "hdribl.light_probes_bake"
+    bl_label = "Bake Light Probes"
+    bl_description = ("Capture every Light Probe > Sphere of the scene again at the next frame and keep that "
+                      "capture (with Auto Update off, until the next bake)")
+
+    def execute(self, context):
+        s = context.scene.hdribl
+        s.light_probe_bake = s.light_probe_bake % 1_000_000 + 1  # a new value: captured again (gpu/light_probes.py)
+        context.scene.update_tag()
+        self.report({"INFO"}, "Light probes are captured again at the next frame")
+        return {"FINISHED"}
+
+
+class HDRIBL_OT_light_probes_delete(_SceneOperator, bpy.types.Operator):
+    bl_idname = "hdribl.light_probes_delete"
+    bl_label = "Delete Light Probes"
+    bl_description = ("Drop the baked light-probe captures and turn Auto Update off: surfaces read the world probe "
+                      "only until the next Bake Light Probes")
+
+    def execute(self, context):
+        s = context.scene.hdribl
+        s.light_probe_auto_update = False
+        s.light_probe_bake = 0  # nothing baked (gpu/light_probes.py drops the kept captures)
+        context.scene.update_tag()
+        return {"FINISHED"}
+
+
+classes = (HDRIBL_OT_bake_exposure, HDRIBL_OT_keyframe_exposure, HDRIBL_OT_light_probes_bake,
+           HDRIBL_OT_light_probes_delete, HDRIBL_OT_fix_color_management,
            HDRIBL_OT_probe_open)
 
 

@@ -135,7 +135,9 @@ class LightProbePass:
             if box is None or not core_lp.instance_in_range(probe, *box):
                 continue
             mesh = frame.meshes[inst.mesh_key]
-            parts.append((inst.mesh_key, mesh.version, np.asarray(inst.matrix, np.float64).tobytes(),
+            # the version, not the key: a final render's evaluated meshes have new keys, and an
+            # unchanged one keeps its version (bridge/meshes.py), which is unique in the process
+            parts.append((mesh.version, np.asarray(inst.matrix, np.float64).tobytes(),
                           inst.materials, inst.probe_visible))
         return hash(tuple(parts))
 

@@ -415,6 +415,30 @@ class RENDER_PT_hdribl_ao(HDRIBLPanel, bpy.types.Panel):
         _props(layout, s, ("ao_slices", "ao_steps", "ao_resolution", "ao_bent_normal", "ao_multibounce"))
 
 
+class RENDER_PT_hdribl_light_probes(HDRIBLPanel, bpy.types.Panel):
+    """Light Probe > Sphere objects captured from the scene (scene.hdribl use_light_probes,
+    light_probe_*; gpu/light_probes.py), with EEVEE's Bake / Delete."""
+
+    bl_label = "Light Probes"
+    bl_context = "render"
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.hdribl, "use_light_probes", text="")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hdribl
+        layout.active = s.use_light_probes
+        _props(layout, s, ("light_probe_resolution", "light_probe_auto_update"))
+        row = layout.row(align=True)
+        row.operator("hdribl.light_probes_bake", icon="RENDER_STILL")
+        row.operator("hdribl.light_probes_delete", icon="TRASH", text="Delete")
+        if not s.light_probe_auto_update and s.light_probe_bake == 0:
+            layout.label(text="Nothing baked: surfaces read the world probe only", icon="INFO")
+
+
 class OBJECT_PT_hdribl_visibility(HDRIBLPanel, bpy.types.Panel):
     """Object > Visibility as HDR IBL reads it, as Cycles does (bridge/sync.py camera_visibility,
     shadow_catcher): seen by the camera, holdout, shadow catcher."""
@@ -474,7 +498,8 @@ classes = (WORLD_PT_hdribl_probe, WORLD_PT_hdribl_probe_info, WORLD_PT_hdribl_pr
            VIEW3D_PT_hdribl, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_unmodelled,
            RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_streaks, RENDER_PT_hdribl_flare, RENDER_PT_hdribl_afterimage,
            RENDER_PT_hdribl_white_balance, RENDER_PT_hdribl_blue_shift, RENDER_PT_hdribl_vignette,
-           RENDER_PT_hdribl_antialiasing, RENDER_PT_hdribl_shadows, RENDER_PT_hdribl_ao, RENDER_PT_hdribl_performance,
+           RENDER_PT_hdribl_antialiasing, RENDER_PT_hdribl_shadows, RENDER_PT_hdribl_ao, RENDER_PT_hdribl_light_probes,
+           RENDER_PT_hdribl_performance,
            OBJECT_PT_hdribl_visibility, MATERIAL_PT_hdribl)
 
 

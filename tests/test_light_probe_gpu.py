@@ -1,0 +1,125 @@
+"""Sphere light probes on the GPU (issue 28, item 3): a scene whose probe reaches nothing renders
+bit for bit as without it, the influence ends where Blender says (the GPU's blend weight against
+core/light_probe.py's distances), and a capture runs only when something it sees changed."""
+from __future__ import annotations
+
+import bpy
+import numpy as np
+import pytest
+
+import scenes.cycles_reference as cr
+import scenes.light_probe_room as room
+
+W = H = 48
+
+
+def _render(scene):
+    from hdribl_addon import frames
+    from test_materials_cycles import _hdribl_render_plain
+
+    img = _hdribl_render_plain(scene)
+    return img, frames.of_scene(scene).last.stats["light_probes"]
+
+
+def _floor_scene():
+    """A 10 x 10 diffuse floor at z = -1 under the city probe, seen from above; a sphere probe
+    (ELIPSOID, influence 2, falloff 0.5) half a metre over it."""
+    scene = cr.make_sphere_world_scene(cr.bundled_hdri("city.exr"), "DIFFUSE", W, H, name="hdribl_lp_floor")
+    sphere, = [o for o in scene.objects if o.type == "MESH"]
+    bpy.data.objects.remove(sphere)
+    me = bpy.data.meshes.new("lp_floor")
+    me.from_pydata([(-5, -5, -1), (5, -5, -1), (5, 5, -1), (-5, 5, -1)], [], [(0, 1, 2, 3)])
+    me.materials.append(cr._sphere_material("DIFFUSE"))
+    scene.collection.objects.link(bpy.data.objects.new("Floor", me))
+    scene.camera.location = (0.0, 0.0, 5.0)
+    scene.camera.rotation_euler = (0.0, 0.0, 0.0)  # straight down
+    return scene
+
+
+def _floor_points(scene):
+    """World point on the floor of every pixel (rows bottom-up), fp64 camera rays."""
+    sx = cr.SENSOR_MM
+    x = ((np.arange(W) + 0.5) / W - 0.5) * sx
+    xx, yy = np.meshgrid(x, x)
+    m = np.array(scene.camera.matrix_basis, np.float64)
+    d = np.stack([xx, yy, np.full_like(xx, -cr.FOCAL_MM)], -1) @ m[:3, :3].T
+    o = m[:3, 3]
+    t = (-1.0 - o[2]) / d[..., 2]
+    return o + t[..., None] * d
+
+
+def test_probe_that_reaches_nothing_changes_nothing(addon):
+    """A probe far from every surface: the frame is the one without it, bit for bit (and so
+    is the one with light probes off: both draw the plain variants)."""
+    scene = room.make_room_scene("MIRROR", W, H, probe=False, name="hdribl_lp_none")
+    plain, _ = _render(scene)
+    ob = room.add_probe(scene)
+    ob.location = (50.0, 0.0, 0.0)  # its influence (2) reaches no object
+    far, stats = _render(scene)
+    assert stats["readers"] == 0
+    assert np.array_equal(plain, far)
+    scene.hdribl.use_light_probes = False
+    ob.location = (0.0, 0.0, 0.0)
+    off, stats = _render(scene)
+    assert stats["active"] == [] and np.array_equal(plain, off)
+
+
+def test_influence_ends_where_blender_says(addon):
+    scene = _floor_scene()
+    scene.hdribl.light_probe_resolution = "64"
+    off, _ = _render(scene)
+    data = bpy.data.lightprobes.new("FloorProbe", "SPHERE")
+    data.influence_type, data.influence_distance, data.falloff = "ELIPSOID", 2.0, 0.5
+    data.clip_start, data.clip_end = 0.1, 20.0
+    probe = bpy.data.objects.new("FloorProbe", data)
+    probe.location = (0.0, 0.0, -0.5)  # half a metre above the floor
+    scene.collection.objects.link(probe)
+    on, stats = _render(scene)
+    assert stats["readers"] == 1
+    r = np.linalg.norm(_floor_points(scene) - (0.0, 0.0, -0.5), axis=-1)  # distance from the probe
+    diff = np.abs(on[..., :3] - off[..., :3]).sum(-1)
+    px = 6.0 * cr.SENSOR_MM / cr.FOCAL_MM / W  # a pixel's size on the floor (6 m away): 0.09 m
+    outside = r > 2.0 + px
+    assert outside.sum() > 300 and np.array_equal(on[outside], off[outside])
+    inside = r < 1.0 - px  # weight 1: the local probe alone
+    assert inside.sum() > 100
+    rel = diff[inside] / off[inside, :3].sum(-1)
+    assert rel.min() > 0.05  # the captured floor and sky light it, not the world's ground (measured min 0.21)
+    # between: the weight falls linearly from 1 at r = 1 to 0 at r = 2 (fp64 influence_weight)
+    band = (r > 1.0 + px) & (r < 2.0 - px)
+    w_gpu = diff[band] / np.median(diff[inside])
+    w_ref = np.clip((1.0 - r[band] / 2.0) / 0.5, 0.0, 1.0)
+    # (the floor's irradiance from the capture is the same at every point: the GPU's blend weight
+    # is read off directly; measured median 1.4e-7 over 936 pixels, bound 1e-3)
+    assert np.median(np.abs(w_gpu - w_ref)) < 1e-3
+
+
+def test_capture_only_on_change(addon):
+    scene = room.make_room_scene("MIRROR", 16, 16, name="hdribl_lp_count")
+    scene.hdribl.light_probe_resolution = "64"
+    far = bpy.data.objects.new("FarBox", bpy.data.meshes.new("far"))
+    far.data.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    far.location = (40.0, 0.0, 0.0)  # beyond the probe's clip_end (10)
+    scene.collection.objects.link(far)
+
+    def captures():
+        return _render(scene)[1]["captures"]
+
+    n0 = captures()
+    assert captures() == n0  # nothing changed: the kept capture
+    far.location = (45.0, 0.0, 0.0)
+    assert captures() == n0  # out of range: still kept
+    wall = next(o for o in scene.objects if o.name.startswith("Wall+X"))  # names repeat across scenes
+    wall.location = (0.01, 0.0, 0.0)
+    n1 = captures()
+    assert n1 == n0 + 1  # something it sees moved
+    scene.hdribl.light_probe_auto_update = False
+    wall.location = (0.0, 0.0, 0.0)
+    assert captures() == n1  # baked: kept until Bake
+    with bpy.context.temp_override(scene=scene):
+        bpy.ops.hdribl.light_probes_bake()
+    assert captures() == n1 + 1
+    with bpy.context.temp_override(scene=scene):
+        bpy.ops.hdribl.light_probes_delete()
+    img, stats = _render(scene)
+    assert stats["active"] == [] and stats["captures"] == n1 + 1  # deleted: the world probe only
