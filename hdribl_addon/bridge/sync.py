@@ -89,9 +89,9 @@ def render_warnings(scene, object_types: dict | None = None) -> list[str]:
     if object_types is None:
         object_types = {}
         for obj in scene.objects:
-            if obj.type in NOT_DRAWN and not obj.hide_render and not is_supported_lamp(obj) \
-                    and not is_sphere_probe(obj):
-                object_types.setdefault(obj.type, set()).add(obj.name)
+            if obj.type in NOT_DRAWN and not obj.hide_render and not is_supported_lamp(obj):
+                if not is_sphere_probe(obj):  # drawn: captured (bridge/light_probes.py)
+                    object_types.setdefault(obj.type, set()).add(obj.name)
     return scene_warnings(scene) + unmodelled(scene, object_types)
 
 

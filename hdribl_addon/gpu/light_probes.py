@@ -35,6 +35,7 @@ from ..core import light_probe as core_lp
 from ..core.antialias import AASettings
 from ..core.probe_io import ProbeImage, probe_stats
 from ..core.scene_data import ProbeRequest
+from . import materials as mats
 from . import probe_gpu
 from . import shader_lib as sl
 
@@ -142,9 +143,11 @@ class LightProbePass:
         return hash(tuple(parts))
 
     # --- the frame -----------------------------------------------------------------------
-    def prepare(self, frame, world, needs_irradiance: bool, roughness: list) -> None:
+    def prepare(self, frame, world) -> None:
         """Capture (when changed) and prepare every probe of ``frame.light_probes`` that some
-        drawn instance reads, as the world probe ``world`` is prepared for the frame."""
+        drawn instance reads, as the world probe ``world`` is prepared for the frame: its
+        irradiance and GGX levels only when an instance that reads it has a BRDF that needs them
+        (gpu/materials.py NEEDS_IRRADIANCE, glossy_roughness)."""
         import gpu
 
         self._active, self._assign = [], {}
@@ -152,7 +155,7 @@ class LightProbePass:
         if settings is None or not settings.probes:
             return
         probes = tuple(p for p in settings.probes if p.is_valid())
-        chosen = {}
+        chosen, readers = {}, {}
         for inst in frame.instances:
             if not any(m.brdf in READERS and not m.shadow_catcher for m in inst.materials):
                 continue
@@ -162,17 +165,18 @@ class LightProbePass:
             i, _w = core_lp.best_probe(probes, (box[0] + box[1]) * 0.5)
             if i >= 0:
                 chosen[id(inst)] = i
-        used = sorted(set(chosen.values()))
+                readers.setdefault(i, []).extend(inst.materials)
         index = {}
-        for i in used:
+        for i in sorted(readers):
             lp = probes[i]
             gp = self._probe(frame, lp, settings)
             if gp is None:
                 continue
-            if needs_irradiance:
+            if any(m.brdf in mats.NEEDS_IRRADIANCE for m in readers[i]):
                 gp.ensure_irradiance(world.irradiance_method or frame.probe.irradiance)
-            if roughness:
-                gp.ensure_glossy(roughness)
+            rough = [r for m in readers[i] for r in mats.glossy_roughness(m)]
+            if rough:
+                gp.ensure_glossy(rough)
             index[i] = len(self._active)
             self._active.append((lp, gp, gpu.types.GPUUniformBuf(core_lp.block(lp))))
         self._assign = {k: index[i] for k, i in chosen.items() if i in index}

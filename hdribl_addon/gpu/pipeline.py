@@ -491,7 +491,7 @@ class Pipeline:
             fp = aa.probe_filtering
             samplers = {False: probe.samplers(False, fp), True: probe.samplers(True, fp) if needs_irradiance else None,
                         "glossy": probe.glossy_samplers() if needs_glossy else None}
-            self.light_probes.prepare(frame, probe, needs_irradiance, rough)  # sphere probes (gpu/light_probes.py)
+            self.light_probes.prepare(frame, probe)  # sphere probes (gpu/light_probes.py)
         with clock("shadows"):  # the directional lights (probe's and Sun lamps) and their shadow maps
             self.frame_lights = self._lights_pass(frame, probe, draws, blocks)
         with clock("ao", lambda: self.ao.framebuffer if self.ao.in_use else None):  # GTAO of the probe's light, when frame.ao asks (gpu/ao.py)
