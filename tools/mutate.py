@@ -1237,15 +1237,15 @@ MUTANTS = [
            "the AO read from one texel (blocks of the coarse AO)"),
     # --- light probes captured from the scene (issue 28, item 3) ---
     Mutant("lp_glsl_no_parallax", S + "material/local_probe.glsl",
-           "  return mix(probe_radiance(d), lp_probe_radiance(lp_parallax(world_pos, d, 0.0)), w);",
-           "  return mix(probe_radiance(d), lp_probe_radiance(d), w);",
+           "  return LP_BLEND(probe_radiance(d), lp_probe_radiance(lp_parallax(world_pos, d, 0.0)));",
+           "  return LP_BLEND(probe_radiance(d), lp_probe_radiance(d));",
            ("tests/test_light_probe_cycles.py::test_sphere_in_room_matches_cycles",),
            "the local probe read in the reflection's direction, not at its hit of the room's box"),
     Mutant("lp_glsl_no_falloff", S + "material/local_probe.glsl", "  return clamp((1.0 - length(p)) * k, 0.0, 1.0);",
            "  return length(p) < 1.0 ? 1.0 : 0.0;", ("tests/test_light_probe_gpu.py::test_influence_ends_where_blender_says",),
            "the sphere influence without its falloff (a hard edge)"),
     Mutant("lp_glsl_world_irradiance", S + "material/local_probe.glsl",
-           "  return mix(probe_irradiance(n), lp_probe_irradiance(n), w);", "  return probe_irradiance(n);",
+           "  return LP_BLEND(probe_irradiance(n), lp_probe_irradiance(n));", "  return probe_irradiance(n);",
            ("tests/test_light_probe_cycles.py::test_underside_lit_by_bright_floor",),
            "diffuse surfaces keep the world's irradiance inside a probe (no bounce light from the room)"),
     Mutant("lp_sphere_smaller_root", A + "core/light_probe.py",
@@ -1272,6 +1272,10 @@ MUTANTS = [
            "        seen = [inst for inst in frame.instances if inst.probe_visible]",
            "        seen = list(frame.instances)", ("tests/test_light_probe_cycles.py::test_sphere_in_room_matches_cycles",),
            "Object > Visibility > Light Probes > Sphere ignored: the sphere the probe sits in hides the room"),
+    Mutant("lp_inside_everywhere", A + "gpu/light_probes.py",
+           "                if core_lp.influence_weight(probes[i], corners).min() >= 1.0:", "                if True:",
+           ("tests/test_light_probe_gpu.py::test_influence_ends_where_blender_says",),
+           "an instance that reaches out of the influence drawn without the blend (the local probe beyond its edge)"),
 ]
 
 

@@ -102,6 +102,7 @@ class LightProbePass:
         self.capture_ms = 0.0  # the last capture's time
         self._active: list = []  # (LocalProbe, GPUProbe, LocalProbeBlock buffer) of this frame
         self._assign: dict = {}  # id(instance) -> index into _active
+        self._inside: set = set()  # id(instance) of those whose whole box has weight 1
 
     def release(self) -> None:
         if self._pipe is not None:
@@ -155,7 +156,7 @@ class LightProbePass:
         if settings is None or not settings.probes:
             return
         probes = tuple(p for p in settings.probes if p.is_valid())
-        chosen, readers = {}, {}
+        chosen, readers, inside = {}, {}, set()
         for inst in frame.instances:
             if not any(m.brdf in READERS and not m.shadow_catcher for m in inst.materials):
                 continue
@@ -165,6 +166,10 @@ class LightProbePass:
             i, _w = core_lp.best_probe(probes, (box[0] + box[1]) * 0.5)
             if i >= 0:
                 chosen[id(inst)] = i
+                corners = np.array([[x, y, z] for x in (box[0][0], box[1][0]) for y in (box[0][1], box[1][1])
+                                    for z in (box[0][2], box[1][2])])
+                if core_lp.influence_weight(probes[i], corners).min() >= 1.0:
+                    inside.add(id(inst))
                 readers.setdefault(i, []).extend(inst.materials)
         index = {}
         for i in sorted(readers):
@@ -180,6 +185,7 @@ class LightProbePass:
             index[i] = len(self._active)
             self._active.append((lp, gp, gpu.types.GPUUniformBuf(core_lp.block(lp))))
         self._assign = {k: index[i] for k, i in chosen.items() if i in index}
+        self._inside = inside
 
     def _probe(self, frame, lp: core_lp.LocalProbe, settings) -> probe_gpu.GPUProbe | None:
         size = int(settings.resolution)
@@ -227,7 +233,11 @@ class LightProbePass:
         probe and its BRDF is a reader; else ``spec`` itself."""
         if id(inst) not in self._assign or material.brdf not in READERS or material.shadow_catcher:
             return spec
-        return local_spec(spec) or spec
+        out = local_spec(spec)
+        if out is None:
+            return spec
+        # the whole box at weight 1 (influence is convex: its corners bound it): no world lookup
+        return replace(out, defines=out.defines + (("LOCAL_PROBE_INSIDE", 1),)) if id(inst) in self._inside else out
 
     def bind(self, sh, spec: sl.ShaderSpec, inst) -> dict:
         """Bind the LocalProbeBlock of a local variant; its samplers, to go with the draw's."""

@@ -9,7 +9,9 @@
  * mix(world, local, w) with w the probe's influence at the fragment (world_pos) and the
  * reflection directions parallax-corrected to the probe's sphere or box.
  * lpblock: LocalProbeBlock (influence and parallax matrices: world -> unit frame; position;
- * params = (1 / falloff, influence is a box, parallax is a box, 0)). */
+ * params = (1 / falloff, influence is a box, parallax is a box, 0)).
+ * LOCAL_PROBE_INSIDE (an instance whose whole box has weight 1): the local lookups alone, the
+ * same values (mix(a, b, 1) = b) without the world's lookup. */
 
 float lp_weight(vec3 p_world)
 {
@@ -46,17 +48,21 @@ vec3 lp_parallax(vec3 p_world, vec3 r_world, float roughness)
   return mix(hit, r_world, f * f);
 }
 
+#ifdef LOCAL_PROBE_INSIDE
+#define LP_BLEND(world, local) (local)
+#else
+#define LP_BLEND(world, local) mix(world, local, lp_weight(world_pos))
+#endif
+
 vec3 local_probe_radiance(vec3 d)
 {
-  float w = lp_weight(world_pos);
-  return mix(probe_radiance(d), lp_probe_radiance(lp_parallax(world_pos, d, 0.0)), w);
+  return LP_BLEND(probe_radiance(d), lp_probe_radiance(lp_parallax(world_pos, d, 0.0)));
 }
 
 #ifdef LOCAL_PROBE_IRRADIANCE
 vec3 local_probe_irradiance(vec3 n)
 {
-  float w = lp_weight(world_pos);
-  return mix(probe_irradiance(n), lp_probe_irradiance(n), w);
+  return LP_BLEND(probe_irradiance(n), lp_probe_irradiance(n));
 }
 #define probe_irradiance local_probe_irradiance
 #endif
@@ -64,8 +70,7 @@ vec3 local_probe_irradiance(vec3 n)
 #ifdef LOCAL_PROBE_GLOSSY
 vec3 local_ggx_prefiltered(vec3 d, float roughness)
 {
-  float w = lp_weight(world_pos);
-  return mix(ggx_prefiltered(d, roughness), lp_ggx_prefiltered(lp_parallax(world_pos, d, roughness), roughness), w);
+  return LP_BLEND(ggx_prefiltered(d, roughness), lp_ggx_prefiltered(lp_parallax(world_pos, d, roughness), roughness));
 }
 #define ggx_prefiltered local_ggx_prefiltered
 #endif
