@@ -123,3 +123,28 @@ def test_capture_only_on_change(addon):
         bpy.ops.hdribl.light_probes_delete()
     img, stats = _render(scene)
     assert stats["active"] == [] and stats["captures"] == n1 + 1  # deleted: the world probe only
+
+
+def test_bridge_reads_blender_probe_settings(addon):
+    """Light Probe > Sphere settings as Blender names them (the same on 4.5, 5.0 and 5.3), custom
+    parallax included; a plane probe is named in the render warning, a sphere probe is not."""
+    from hdribl_addon.bridge import sync
+    from hdribl_addon.bridge.light_probes import local_probe
+
+    scene = room.make_room_scene("MIRROR", 16, 16, probe=False, name="hdribl_lp_bridge")
+    ob = room.add_probe(scene, "ELIPSOID", 0.3)
+    ob.location = (0.5, 0.0, 0.25)
+    data = ob.data
+    data.use_custom_parallax, data.parallax_type, data.parallax_distance = True, "BOX", 3.5
+    data.clip_start, data.clip_end = 0.2, 7.0
+    lp = local_probe(ob, np.array(ob.matrix_basis))
+    assert (lp.influence_type, lp.influence_distance, lp.falloff) == ("ELIPSOID", 2.0, pytest.approx(0.3))
+    assert (lp.parallax_type, lp.parallax_distance) == ("BOX", 3.5)
+    assert (lp.clip_start, lp.clip_end) == (pytest.approx(0.2), 7.0)
+    assert np.allclose(lp.position, (0.5, 0.0, 0.25))
+    data.use_custom_parallax = False
+    assert local_probe(ob, np.array(ob.matrix_basis)).parallax_type == "ELIPSOID"
+    assert not any("probe" in w for w in sync.render_warnings(scene))
+    plane = bpy.data.objects.new("PlaneProbe", bpy.data.lightprobes.new("PlaneProbe", "PLANE"))
+    scene.collection.objects.link(plane)
+    assert any("'PlaneProbe'" in w and "sphere probes" in w for w in sync.render_warnings(scene))

@@ -18,6 +18,7 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TILES = (("MIRROR", False), ("MIRROR", True), ("DIFFUSE", True))
+LENS_MM = 16.0
 
 
 def main(argv=None) -> int:
@@ -43,6 +44,7 @@ def main(argv=None) -> int:
         for material, probe in TILES:
             scene = room.make_room_scene(material, *args.size, name=f"lp_picture_{material.lower()}")
             scene.render.engine = "HDRIBL"
+            scene.camera.data.lens = LENS_MM  # wider than the test's 50 mm: the room around the sphere
             scene.hdribl.use_light_probes = probe
             bpy.ops.render.render(scene=scene.name)
             tiles.append(_srgb(frames.of_scene(scene).last.display[::-1, :, :3]))  # rows top-first

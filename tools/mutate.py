@@ -1276,6 +1276,11 @@ MUTANTS = [
            "                if core_lp.influence_weight(probes[i], corners).min() >= 1.0:", "                if True:",
            ("tests/test_light_probe_gpu.py::test_influence_ends_where_blender_says",),
            "an instance that reaches out of the influence drawn without the blend (the local probe beyond its edge)"),
+    Mutant("lp_bridge_ignores_custom_parallax", A + "bridge/light_probes.py",
+           "parallax_type=str(lp.parallax_type if custom else lp.influence_type),",
+           "parallax_type=str(lp.influence_type),",
+           ("tests/test_light_probe_gpu.py::test_bridge_reads_blender_probe_settings",),
+           "Light Probe > Custom Parallax's type ignored"),
 ]
 
 

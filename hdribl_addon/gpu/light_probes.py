@@ -156,6 +156,8 @@ class LightProbePass:
         if settings is None or not settings.probes:
             return
         probes = tuple(p for p in settings.probes if p.is_valid())
+        for name in set(self._kept) - {p.name for p in probes}:  # a probe deleted or made invalid
+            del self._kept[name]
         chosen, readers, inside = {}, {}, set()
         for inst in frame.instances:
             if not any(m.brdf in READERS and not m.shadow_catcher for m in inst.materials):
