@@ -39,7 +39,7 @@ def light_probe(ctx) -> dict:
     from hdribl_addon import frames
 
     sizes = ((320, 180),) if ctx.quick else ((1280, 720), (1920, 1080))
-    rounds = 2 if ctx.quick else max(3, ctx.repeat)
+    rounds = 1 if ctx.quick else max(3, ctx.repeat)
     out = dict(ref_ms=None)
     for w, h in sizes:
         scene = room.make_room_scene("MIRROR", w, h, name="bench_light_probe")
@@ -57,7 +57,7 @@ def light_probe(ctx) -> dict:
                                      kept=dict(ms=row["kept"]["ms"], cpu_ms=row["kept"]["cpu_ms"],
                                                ratio=row["ratios"]["kept"]["median"],
                                                per_round=row["ratios"]["kept"]["per_round"]))
-        for n in ("128", "256"):  # a capture in every frame: Bake before each render
+        for n in ("128",) if ctx.quick else ("128", "256"):  # a capture in every frame: Bake before each render
             s.use_light_probes, s.light_probe_resolution = True, n
             bpy.ops.render.render()
             wall, cap = [], []
@@ -83,7 +83,7 @@ def _section_light_probe(results, rep) -> str:
         if isinstance(v, dict) and "off_ms" in v:
             rows.append((size, "off", v["off_ms"], 1.0, ""))
             rows.append((size, "kept", v["kept"]["ms"], v["kept"]["ratio"], ""))
-            rows += [(size, k, v[k]["ms"], v[k]["ratio"], v[k]["capture_ms"]) for k in ("capture_128", "capture_256")]
+            rows += [(size, k, v[k]["ms"], v[k]["ratio"], v[k]["capture_ms"]) for k in ("capture_128", "capture_256") if k in v]
     return ("The light-probe room (a mirror sphere, six emitting walls, one sphere probe), final frames "
             "alternating (medians; ratio per round to light probes off):\n\n"
             + rep.table(["size", "frame", "wall ms", "x off", "capture ms"], rows))
