@@ -65,12 +65,31 @@ def _wall(scene, name, radiance):
     return ob
 
 
+GLOSSY_ROUGHNESS = 0.15
+
+
+def _glossy_metal():
+    """A Principled BSDF metal (base 0.9, roughness GLOSSY_ROUGHNESS): hdribl derives GLOSSY."""
+    mat = bpy.data.materials.new("room_glossy_metal")
+    if mat.node_tree is None:
+        mat.use_nodes = True
+    bsdf = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    bsdf.inputs["Base Color"].default_value = (0.9, 0.9, 0.9, 1.0)
+    bsdf.inputs["Metallic"].default_value = 1.0
+    bsdf.inputs["Roughness"].default_value = GLOSSY_ROUGHNESS
+    return mat
+
+
 def make_room_scene(material: str = "MIRROR", width: int = 96, height: int = 96, probe: bool = True,
                     name: str = "hdribl_light_probe_room", hdri: str = "city.exr"):
     """The room (module docstring) with a white ``material`` sphere ('MIRROR' or 'DIFFUSE',
-    scenes/cycles_reference.py's), a camera inside it and, with ``probe``, the sphere probe."""
-    scene = cr.make_sphere_world_scene(cr.bundled_hdri(hdri), material, width, height, name=name)
+    scenes/cycles_reference.py's, or 'GLOSSY': a rough metal), a camera inside it and, with
+    ``probe``, the sphere probe."""
+    scene = cr.make_sphere_world_scene(cr.bundled_hdri(hdri), "DIFFUSE" if material == "GLOSSY" else material,
+                                       width, height, name=name)
     sphere, = [o for o in scene.objects if o.type == "MESH"]
+    if material == "GLOSSY":
+        sphere.data.materials[0] = _glossy_metal()
     sphere.location = SPHERE_CENTER
     sphere.scale = (SPHERE_RADIUS,) * 3
     sphere.hide_probe_sphere = True

@@ -1,12 +1,12 @@
 """A sphere in a closed room with a Light Probe > Sphere against Cycles (issue 28, item 3;
 scenes/light_probe_room.py): the walls are pure emitters, so Cycles' image is what the sphere
-reflects (MIRROR) and receives (DIFFUSE) from the room. Without the probe hdribl shows the world
+reflects (MIRROR, GLOSSY) and receives (DIFFUSE) from the room. Without the probe hdribl shows the world
 outside the room; with it, the room captured from the probe's position, parallax-corrected to
 the room's box (mirror) and its irradiance (diffuse: taken at the probe's centre, 0.8 above the
 sphere's, which is what is left of the error: EEVEE's sphere probes do the same).
 
 Measured at 64 x 64 (Cycles: mirror 16 spp, exact here, every sample of a pixel hits the same
-uniform wall; diffuse 64 spp, ~4 % noise per pixel), the per-pixel relative error (RGB L1) over
+uniform wall; diffuse and glossy 64 spp, ~4 % noise per pixel), the per-pixel relative error (RGB L1) over
 the sphere's pixels (fp64 ray-sphere), probe off -> on; see the constants below.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ import scenes.cycles_reference as cr
 import scenes.light_probe_room as room
 
 W = H = 64
-SAMPLES = {"MIRROR": 16, "DIFFUSE": 64}
+SAMPLES = {"MIRROR": 16, "DIFFUSE": 64, "GLOSSY": 64}
 
 
 def sphere_pixels(scene):
@@ -58,10 +58,12 @@ def _renders(material):
 #            wall's radiance through the FP32 cube; the walls' edges land on the same pixels)
 #   DIFFUSE  median 0.733 -> 0.087, p90 1.81 -> 0.202 (the irradiance at the probe's centre
 #            against each point's own; Cycles' noise ~0.04)
-BOUNDS = {"MIRROR": (1e-6, 1e-6, 0.5), "DIFFUSE": (0.12, 0.27, 0.5)}
+#   GLOSSY   (a metal of roughness 0.15: the local probe's GGX levels) median 0.79 -> 0.018,
+#            p90 2.15 -> 0.082
+BOUNDS = {"MIRROR": (1e-6, 1e-6, 0.5), "DIFFUSE": (0.12, 0.27, 0.5), "GLOSSY": (0.04, 0.16, 0.5)}
 
 
-@pytest.mark.parametrize("material", ["MIRROR", "DIFFUSE"])
+@pytest.mark.parametrize("material", ["MIRROR", "DIFFUSE", "GLOSSY"])
 def test_sphere_in_room_matches_cycles(addon, material):
     (mask, _n), ref, on, off = _renders(material)
     assert mask.sum() > 1500

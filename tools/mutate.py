@@ -1281,6 +1281,9 @@ MUTANTS = [
            "parallax_type=str(lp.influence_type),",
            ("tests/test_light_probe_gpu.py::test_bridge_reads_blender_probe_settings",),
            "Light Probe > Custom Parallax's type ignored"),
+    Mutant("lp_glsl_glossy_reads_world", S + "material/local_probe.glsl", "#define ggx_prefiltered local_ggx_prefiltered\n",
+           "\n", ("tests/test_light_probe_cycles.py::test_sphere_in_room_matches_cycles",),
+           "glossy surfaces keep the world's GGX levels inside a probe"),
 ]
 
 
