@@ -148,3 +148,42 @@ def test_bridge_reads_blender_probe_settings(addon):
     plane = bpy.data.objects.new("PlaneProbe", bpy.data.lightprobes.new("PlaneProbe", "PLANE"))
     scene.collection.objects.link(plane)
     assert any("'PlaneProbe'" in w and "sphere probes" in w for w in sync.render_warnings(scene))
+
+
+def _viewport_draws(region, w, h):
+    from hdribl_addon.engine import ViewportSession
+    from hdribl_addon.gpu import shader_lib as sl
+
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    session = ViewportSession()
+    tex, _ = session.draw(depsgraph, region, w, h, now=0.0)
+    first = sl.read_texture(tex)
+    n0 = session.pipeline.light_probes.captures
+    session.draw(depsgraph, region, w, h, now=0.1)
+    return first, n0, session.pipeline.light_probes.captures
+
+
+def test_viewport_reads_the_probe_as_the_final_render(addon, gpu_run):
+    """The viewport (a simulated region with the render camera's matrices) captures once, draws
+    the final render's image (AA off: one sample each), and captures nothing more on a redraw."""
+    from types import SimpleNamespace
+
+    from mathutils import Matrix
+
+    from hdribl_addon import bridge, frames
+
+    scene = room.make_room_scene("MIRROR", W, H, name="hdribl_lp_viewport")
+    if bpy.context.window is not None:
+        bpy.context.window.scene = scene
+    scene.render.engine = "HDRIBL"
+    s = scene.hdribl
+    s.aa_mode, s.exposure_mode, s.exposure, s.tonemap = "NONE", "MANUAL", 0.0, "NONE"
+    s.use_bloom = s.use_vignette = False
+    frames.capture_images(True)
+    bpy.ops.render.render()
+    final = frames.of_scene(scene).last.display
+    cam = bridge.render_camera(bpy.context.evaluated_depsgraph_get(), W, H)
+    region = SimpleNamespace(view_matrix=Matrix(cam.view.tolist()), window_matrix=Matrix(cam.projection.tolist()))
+    view, n0, n1 = gpu_run(_viewport_draws, region, W, H)
+    assert n0 == 1 and n1 == 1
+    assert np.abs(view - final).max() < 1e-6  # measured 0
