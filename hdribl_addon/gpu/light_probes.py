@@ -258,4 +258,6 @@ class LightProbePass:
     @property
     def stats(self) -> dict:
         return {"captures": self.captures, "capture_ms": self.capture_ms,
-                "active": [lp.name for lp, _g, _u in self._active], "readers": len(self._assign)}
+                "active": [lp.name for lp, _g, _u in self._active], "readers": len(self._assign),
+                # each read probe's irradiance and GGX levels (built once per capture, on demand)
+                "build_ms": {lp.name: gp.irradiance_ms + gp.glossy_ms for lp, gp, _u in self._active}}
