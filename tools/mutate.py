@@ -1,7 +1,7 @@
 """Mutation check: does the test suite catch realistic bugs?
 
     make mutate                                   (Blender 5.0's venv; BLENDER=5.3 for another)
-    python3 scripts/blender_env.py run 5.0 -m tools.mutate [--list] [--only NAME ...] [--timeout S] [--keep] [--jobs N]
+    python3 scripts/blender_env.py run 5.0 -m tools.mutate [--list] [--only NAME ...] [--timeout S] [--keep] [--jobs N] [--record]
 
 (from the repository root; ``python tools/mutate.py`` works as well: it needs only the standard
 library, the tests it runs use the venv's.)
@@ -15,6 +15,10 @@ with ``pytest -x -q`` and a timeout, and restores the file. A mutant is *killed*
 tests fail (or time out). The kill table ends with the line ``N/M mutants killed``; the exit
 status is 1 if any mutant survives, 2 if the list no longer matches the code.
 
+``--record`` writes the test that killed each mutant to tools/mutate_killers.json; later runs
+try that test alone first (it usually still kills: one test instead of a file), then the
+mutant's whole list, so the recorded file only makes the check faster, never weaker.
+
 Each mutant runs with a fresh, empty probe disk cache (HDRIBL_CACHE_DIR), so a cube converted
 by unmutated code is never reused. Add a mutant whenever a bug is found; where one survives,
 the tests need strengthening, not the list shortening.
@@ -23,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import json
 import os
 import queue
 import shutil
@@ -1245,7 +1250,32 @@ def apply(text: str, m: Mutant) -> str:
     return text.replace(m.old, m.new)
 
 
-def run_mutant(scratch: str, m: Mutant, timeout: float) -> tuple[str, float, str]:
+KILLERS = os.path.join(ROOT, "tools", "mutate_killers.json")
+
+
+def load_killers() -> dict:
+    """Mutant name -> the test that killed it in the last recorded run (``--record``)."""
+    try:
+        with open(KILLERS, encoding="utf-8") as f:
+            return dict(json.load(f))
+    except (OSError, ValueError):
+        return {}
+
+
+def first_tests(m: Mutant, killer: str | None) -> list[tuple[str, ...]]:
+    """The test runs that decide mutant ``m``, in order: the test that killed it last time alone
+    (when it is still one of the mutant's test files), then its whole list. A mutant is killed
+    as soon as one run fails, so a known killer decides it in one test; a killer that passes
+    now (the tests or the code moved) costs one extra test before the full list."""
+    files = {t.split("::")[0] for t in m.tests}
+    runs = []
+    if killer and killer.split("::")[0] in files and killer not in m.tests:
+        runs.append((killer,))
+    runs.append(m.tests)
+    return runs
+
+
+def run_mutant(scratch: str, m: Mutant, timeout: float, killer: str | None = None) -> tuple[str, float, str]:
     """('killed' | 'timeout' | 'SURVIVED', seconds, the failing test or '')."""
     path = os.path.join(scratch, m.path)
     with open(path, encoding="utf-8") as f:
@@ -1257,11 +1287,15 @@ def run_mutant(scratch: str, m: Mutant, timeout: float) -> tuple[str, float, str
     try:
         with open(path, "w", encoding="utf-8") as f:
             f.write(mutated)
-        try:
-            r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *m.tests],
-                               cwd=scratch, env=env, capture_output=True, text=True, timeout=timeout)
-        except subprocess.TimeoutExpired:
-            return "timeout", time.perf_counter() - t0, ""
+        for tests in first_tests(m, killer):
+            try:
+                r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
+                                   cwd=scratch, env=env, capture_output=True, text=True,
+                                   timeout=max(1.0, timeout - (time.perf_counter() - t0)))
+            except subprocess.TimeoutExpired:
+                return "timeout", time.perf_counter() - t0, ""
+            if r.returncode != 0:
+                break
     finally:
         with open(path, "w", encoding="utf-8") as f:
             f.write(original)
@@ -1280,6 +1314,8 @@ def main(argv=None) -> int:
     p.add_argument("--only", nargs="+", metavar="NAME", help="run only these mutants")
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant (default 600)")
     p.add_argument("--keep", action="store_true", help="keep the scratch copy")
+    p.add_argument("--record", action="store_true",
+                   help=f"write each killed mutant's killing test to {os.path.relpath(KILLERS, ROOT)} (run first next time)")
     p.add_argument("--jobs", type=int, default=int(os.environ.get("HDRIBL_MUTATE_JOBS", "2")),
                    help="mutants run at once, each in its own copy of the tree (default 2, or HDRIBL_MUTATE_JOBS)")
     a = p.parse_args(argv)
@@ -1308,10 +1344,12 @@ def main(argv=None) -> int:
     for tree in trees:
         free.put(tree)
 
+    killers = load_killers()
+
     def one(m):
         tree = free.get()
         try:
-            status, secs, test = run_mutant(tree, m, a.timeout)
+            status, secs, test = run_mutant(tree, m, a.timeout, killers.get(m.name))
         finally:
             free.put(tree)
         print(f"  {status:8s} {secs:6.1f} s  {m.name}  {test}", flush=True)
@@ -1333,6 +1371,16 @@ def main(argv=None) -> int:
     for m, status, secs, test in rows:
         print(f"{m.name:{w}s}  {m.path:{fw}s}  {status:8s}  {secs:6.1f}s  {test}")
     killed = sum(1 for _, status, *_ in rows if status != "SURVIVED")
+    if a.record:
+        for m, status, _secs, test in rows:
+            if status == "killed" and "::" in test:
+                killers[m.name] = test
+            else:
+                killers.pop(m.name, None)
+        known = {m.name for m in MUTANTS}
+        with open(KILLERS, "w", encoding="utf-8") as f:
+            json.dump({k: v for k, v in sorted(killers.items()) if k in known}, f, indent=0, sort_keys=True)
+            f.write("\n")
     print(f"total {total:.0f} s")
     print(f"{killed}/{len(rows)} mutants killed")
     return 0 if killed == len(rows) else 1
