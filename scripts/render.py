@@ -592,8 +592,9 @@ def track_key(args, scene, req, prepass: tuple[int, int]) -> dict:
     key = {"scene": scene.name,
            "source": (f"blend {os.path.basename(blend)} sha256 {_file_sha256(blend)}" if blend
                       else f"demo {args.scene}"),
-           "probe": f"{os.path.basename(req.path)} sha256 {_file_sha256(req.path)}",
-           "probe_settings": [req.storage, req.cube_size, round(req.rotation, 9), req.layout],
+           "probe": (f"{os.path.basename(req.path)} sha256 {_file_sha256(req.path)}" if req.color is None
+                     else f"uniform {[round(c, 9) for c in req.color]}"),
+           "probe_settings": [req.storage, req.cube_size, round(req.rotation, 9), req.layout, round(req.strength, 9)],
            "frame_range": [scene.frame_start, scene.frame_end],
            "fps": scene.render.fps / scene.render.fps_base,
            "prepass": list(prepass)}

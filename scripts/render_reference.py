@@ -148,13 +148,18 @@ class CyclesWorld:
         self.note = ""
 
     def _scene_world_matches(self, req) -> bool:
+        """Whether Cycles, with the scene's own World, sees the probe HDR IBL lights with."""
         world = self.scene.world
         if world is None or (world.hdribl.probe and not world.hdribl.use_world_environment):
             return False
+        if req.color is not None:  # the World's own Background colour (bridge/probe.py)
+            return True
         env = self.bridge.world_environment(self.scene)
+        bg = self.bridge.world_background(world)
         return (env is not None and os.path.normcase(env.path) == os.path.normcase(req.path)
                 and abs(math.remainder(env.rotation - req.rotation, 2.0 * math.pi)) < 1e-6
-                and req.layout in ("AUTO", env.layout))
+                and req.layout in ("AUTO", env.layout)
+                and abs(req.strength - (bg.strength if bg is not None else 1.0)) < 1e-9)
 
     def __enter__(self):
         import bpy

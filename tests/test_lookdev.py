@@ -239,6 +239,7 @@ def test_use_world_environment_switch(addon, bundled_hdris):
     nt = scene.world.node_tree
     env = nt.nodes.new("ShaderNodeTexEnvironment")
     env.image = bpy.data.images.load(bundled_hdris[0])
+    nt.links.new(env.outputs["Color"], next(n for n in nt.nodes if n.type == "BACKGROUND").inputs["Color"])
     s = scene.world.hdribl
     s.probe = bundled_hdris[1]
     assert bridge.probe_request(scene).path == os.path.normpath(bundled_hdris[1])
@@ -246,6 +247,9 @@ def test_use_world_environment_switch(addon, bundled_hdris):
     assert bridge.probe_request(scene).path == os.path.normpath(bundled_hdris[0])
     assert bridge.scene_warnings(scene) == []
     nt.nodes.remove(env)
+    # the new World's Background colour alone: a uniform probe of it, as in Cycles
+    assert bridge.probe_request(scene).color is not None and bridge.scene_warnings(scene) == []
+    nt.nodes.remove(next(n for n in nt.nodes if n.type == "BACKGROUND"))
     assert bridge.probe_request(scene).path == os.path.normpath(bridge.default_probe_path())
     assert any("no Environment Texture" in w for w in bridge.scene_warnings(scene))
 

@@ -1046,7 +1046,7 @@ MUTANTS = [
            "        d = cubemap.rotate_z(np.asarray(li.direction, np.float64), float(rotation))",
            ("tests/test_shadows_core.py::test_probe_light_turns_with_the_probe", "tests/test_shadows_gpu.py::test_probe_sun_turns_with_the_probe"),
            "a probe light turned by Rz(+rotation), against the cube"),
-    Mutant("shadow_residual_not_used", A + "gpu/probe_gpu.py",
+    Mutant("shadow_residual_not_used", A + "gpu/probe_cache.py",
            "        image = replace(base.image, pixels=found.residual.astype(np.float32), key=key)",
            "        image = replace(base.image, key=key)",
            ("tests/test_shadows_gpu.py::test_open_scene_renders_as_without_extraction",),
@@ -1240,6 +1240,23 @@ MUTANTS = [
            "    float w = (o.x == 1 ? fr.x : 1.0 - fr.x) * (o.y == 1 ? fr.y : 1.0 - fr.y);",
            "    float w = j == 0 ? 1.0 : 0.0;", ("tests/test_shadow_catcher.py::test_ambient_occlusion_on_a_floor_is_smooth",),
            "the AO read from one texel (blocks of the coarse AO)"),
+    # --- the World's Background node (bridge/probe.py world_background) ---------------------------
+    Mutant("world_strength_ignored", A + "bridge/probe.py", "            strength = bg.strength if bg is not None else 1.0",
+           "            strength = 1.0", ("tests/test_world_background.py::test_world_strength_scales_the_probe",),
+           "the World's Background Strength dropped (Cycles scales the texture by it)"),
+    Mutant("scaled_probe_unscaled", A + "core/probe_io.py", "    px = image.pixels * np.float32(strength)",
+           "    px = image.pixels * np.float32(1.0)", ("tests/test_world_background.py::test_world_strength_scales_the_probe",),
+           "the strength-scaled probe keeps the radiance at strength 1"),
+    Mutant("world_colour_lit_by_courtyard", A + "bridge/probe.py",
+           "        if s.use_world_environment and bg is not None and bg.color is not None:",
+           "        if False:", ("tests/test_world_background.py::test_world_colour_is_a_uniform_probe",),
+           "a plain World colour lit by the shipped probe (Cycles shows the colour)"),
+    Mutant("world_colour_without_strength", A + "bridge/probe.py",
+           "color=tuple(x * strength for x in c)", "color=c", ("tests/test_world_background.py::test_world_colour_is_a_uniform_probe",),
+           "the uniform World colour without its Strength"),
+    Mutant("world_unmodelled_silent", A + "bridge/probe.py", '                out.append("not modelled: " + "; ".join(bg.notes))',
+           "                pass", ("tests/test_world_background.py::test_what_the_world_does_not_model_is_named",),
+           "a World surface or colour source that is not modelled, dropped without a warning"),
 ]
 
 

@@ -26,6 +26,7 @@ from .materials import HOLDOUT, derived_material, material_data, material_note, 
 from .meshes import clear_extracted, mesh_arrays, mesh_requests  # noqa: E402
 from .probe import (  # noqa: E402
     DEFAULT_PROBE_NAME, SHIPPED_PROBES, default_probe_path, missing_world_image, probe_request, scene_warnings,
+    world_background,
     world_environment,
 )
 from .settings import aa_settings, post_settings, shadow_settings  # noqa: E402
@@ -35,5 +36,5 @@ __all__ = [
     "BridgeError", "DEFAULT_PROBE_NAME", "HOLDOUT", "SHIPPED_PROBES", "SceneBridge", "aa_settings", "border_rect",
     "clear_extracted", "default_probe_path", "derived_material", "material_data", "material_note",
     "material_notes", "mesh_arrays", "mesh_requests", "missing_world_image", "render_warnings", "camera_visibility", "post_settings", "probe_request",
-    "render_camera", "render_size", "scene_warnings", "shadow_settings", "viewport_camera", "world_environment",
+    "render_camera", "render_size", "scene_warnings", "shadow_settings", "viewport_camera", "world_background", "world_environment",
 ]

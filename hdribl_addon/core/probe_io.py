@@ -16,6 +16,7 @@ float (nor goes to the GPU: a 16384 x 8192 upload alone would be 2 GiB). Errors 
 """
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass, field
 
@@ -394,6 +395,29 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
     """Rec. 709 luminance (Blender's default scene-linear primaries)."""
     rgb = np.asarray(rgb)
     return 0.2126 * rgb[..., 0] + 0.7152 * rgb[..., 1] + 0.0722 * rgb[..., 2]
+
+
+def scaled_probe(image: ProbeImage, strength: float) -> ProbeImage:
+    """``image`` with its radiance times ``strength`` (the World's Background Strength, >= 0):
+    the probe Cycles sees, so the cube, irradiance, GGX levels, lights and statistics built from
+    it all scale alike. The disk-cache key names the factor."""
+    from dataclasses import replace
+
+    px = image.pixels * np.float32(strength)
+    key = f"{image.key}:strength:{float(strength)!r}" if image.key else ""
+    return replace(image, pixels=px, stats=probe_stats(px), key=key)
+
+
+def uniform_probe(color, width: int = 64) -> ProbeImage:
+    """A uniform probe of linear RGB ``color`` (finite, >= 0): the World's Background colour
+    when no texture feeds it, as Cycles shows it. ``width`` x ``width / 2`` latlong texels are
+    plenty: every lookup, the irradiance and every GGX level of a constant are that constant."""
+    c = np.asarray(color, np.float32)[:3]
+    px = np.empty((width // 2, width, 3), np.float32)
+    px[...] = c
+    key = hashlib.sha256(f"uniform:{[float(x) for x in c]!r}:{width}".encode()).hexdigest()
+    return ProbeImage(pixels=px, path="", layout="LATLONG", source_size=(width, width // 2),
+                      stats=probe_stats(px), key=key)
 
 
 def probe_stats(px: np.ndarray) -> dict:

@@ -229,6 +229,12 @@ class ProbeRequest:
     # still read the original probe (gpu/probe_gpu.py ProbeCache.get).
     light_threshold: float = 0.0
     light_count: int = 0
+    # the World's Background node (use_world_environment, bridge/probe.py world_background), as
+    # Cycles reads it: ``strength`` scales the probe's radiance; ``color`` (linear RGB, already
+    # times the strength) makes a uniform probe of that colour, ``path`` unused (core/probe_io.py
+    # uniform_probe, scaled_probe)
+    strength: float = 1.0
+    color: tuple | None = None
 
 
 @dataclass

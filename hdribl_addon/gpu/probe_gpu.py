@@ -475,63 +475,6 @@ class GPUProbe:
         return out
 
 
-class ProbeCache:
-    """Built probes by request and file content; ``conversions`` counts the cubes actually built on the GPU,
-    ``decodes`` the probe files actually decoded (not found in the disk cache either)."""
-
-    def __init__(self, capacity: int = 4):
-        self.capacity = capacity
-        self._items: dict[ProbeRequest, GPUProbe] = {}
-        self.conversions = 0
-        self.decodes = 0
-
-    def put(self, request: ProbeRequest, probe: GPUProbe) -> None:
-        """Keep ``probe`` (built by the caller) as the one ``request`` gets."""
-        self._items.pop(request, None)
-        self._items[request] = probe
-
-    def get(self, request: ProbeRequest) -> GPUProbe:
-        """The built probe of ``request``, rebuilt when the file's content changed since it was
-        built (keyed on the request and the content hash, core/probe_store.py content_hash)."""
-        hit = self._items.pop(request, None)
-        digest = probe_store.content_hash(request.path, request.layout)
-        if hit is not None and getattr(hit, "content_digest", digest) != digest:
-            hit = None  # the file was rewritten (or removed) since: read it again
-        if hit is None and request.light_count > 0 and request.light_threshold > 0.0:
-            hit = self._lighting_probe(request)
-            hit.content_digest = digest
-        if hit is None:
-            image, decoded = probe_store.load(request.path, request.layout, int(request.cube_size))
-            self.decodes += int(decoded)
-            hit = GPUProbe(image, request)
-            hit.content_digest = digest
-            self.conversions += 1
-        self._items[request] = hit  # most recently used last
-        while len(self._items) > self.capacity:
-            self._items.pop(next(iter(self._items)))
-        return hit
-
-    def _lighting_probe(self, request: ProbeRequest) -> GPUProbe:
-        """The probe of a request with lights: the original probe's cube (the request without
-        lights, built or found first) and the residual image (core/probe_lights.py
-        extract_lights, fp64, once per request) for the irradiance and GGX levels. The
-        residual's disk-cache key names the extraction, so its irradiance and levels are cached
-        apart from the original's."""
-        from dataclasses import replace
-
-        base = self.get(replace(request, light_threshold=0.0, light_count=0))
-        found = probe_lights.extract_lights(base.image.pixels, request.light_threshold, request.light_count)
-        key = f"{base.image.key}:lights:{float(request.light_threshold)!r}:{int(request.light_count)}" \
-            if base.image.key else ""
-        image = replace(base.image, pixels=found.residual.astype(np.float32), key=key)
-        return GPUProbe(image, request, env_of=base, direct=found.lights)
-
-    def clear(self) -> None:
-        """Drop every built probe (their GPU textures) and the DFG table; pipeline.release_all."""
-        self._items.clear()
-        _DFG.clear()
-
-
 def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_filter: bool = False,
              lod: float | None = None, footprint: str | None = None, bias: float = 0.0) -> np.ndarray:
     """``probe_radiance(d)`` (or ``probe_irradiance(d)``) on the GPU at directions (..., 3):
@@ -595,3 +538,6 @@ def evaluate(probe: GPUProbe, dirs: np.ndarray, irradiance: bool = False, naive_
     sl.draw_fullscreen(sh, fb, w, h, bind)
     res = sl.read_texture(out)  # rows bottom-up = row index order of gl_FragCoord.y
     return res.reshape(-1, 4)[:len(flat), :3].reshape(d.shape)
+
+
+from .probe_cache import ProbeCache  # noqa: E402,F401  (it builds GPUProbes; pipeline.py and the tests name it here)

@@ -70,8 +70,16 @@ def draw_probe_choice(layout, s, scene) -> None:
     layout.prop(s, "use_world_environment")
     if s.use_world_environment:
         env = bridge.world_environment(scene)
-        layout.label(text=f"Environment Texture: {os.path.basename(env.path)}" if env is not None
-                     else "No Environment Texture with an image in the World's nodes", icon="WORLD")
+        bg = bridge.world_background(scene.world)
+        if bg is not None and bg.color is not None:
+            text = "The World's Background colour (a uniform probe)"
+        elif env is not None:
+            text = f"Environment Texture: {os.path.basename(env.path)}"
+            if bg is not None and bg.strength != 1.0:
+                text += f" x {bg.strength:g}"
+        else:
+            text = "No Environment Texture with an image in the World's nodes"
+        layout.label(text=text, icon="WORLD")
     else:
         layout.template_icon_view(s, "gallery", show_labels=True, scale=5.0, scale_popup=4.0)
         row = layout.row(align=True)
