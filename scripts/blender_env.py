@@ -1,6 +1,6 @@
 """One venv per supported Blender, and the test suite run on each of them.
 
-    python3 scripts/blender_env.py test [--versions 4.5,5.0,5.3] [-- PYTEST_ARGS]
+    python3 scripts/blender_env.py test [--versions 4.5,5.0,5.3] [--jobs N] [-- PYTEST_ARGS]
     python3 scripts/blender_env.py run VERSION SCRIPT [ARGS]   (e.g. run 5.0 scripts/render.py ...)
     python3 scripts/blender_env.py run VERSION -m MODULE [ARGS] (e.g. run 5.0 -m bench; from the root)
     python3 scripts/blender_env.py python VERSION              (prints the venv's interpreter)
@@ -21,6 +21,7 @@ import re
 import shutil
 import subprocess
 import sys
+import threading
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -105,22 +106,37 @@ def venv_python(version: str) -> str:
     return py
 
 
+_PRINT = threading.Lock()
 _COUNT = re.compile(r"(\d+) (passed|failed|errors?|skipped|xfailed|xpassed)")
 
 
-def _run_pytest(version: str, pytest_args: list[str]) -> dict:
+def _run_pytest(version: str, pytest_args: list[str], live: bool = True) -> dict:
+    """pytest in one version's venv. ``live``: its output as it comes; else (versions run at
+    once) all of it in one block when it ends, so the versions' logs do not interleave."""
     py = venv_python(version)
-    print(f"\n===== Blender {version}: pytest {' '.join(pytest_args)} =====", flush=True)
+    head = f"\n===== Blender {version}: pytest {' '.join(pytest_args)} =====\n"
+    if live:
+        print(head, end="", flush=True)
+    else:
+        print(f"Blender {version}: started", flush=True)
     t0 = time.monotonic()
     proc = subprocess.Popen([py, "-m", "pytest", *pytest_args], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT)
     last = ""
+    out = [head]
     for raw in proc.stdout:
         line = raw.decode("utf-8", "replace").replace("\0", "")
-        sys.stdout.write(line)
+        if live:
+            sys.stdout.write(line)
+        else:
+            out.append(line)
         if _COUNT.search(line) and " in " in line:
             last = line
     proc.wait()
+    if not live:
+        with _PRINT:
+            sys.stdout.write("".join(out))
+            sys.stdout.flush()
     counts = {"passed": 0, "failed": 0, "errors": 0, "skipped": 0}
     for n, kind in _COUNT.findall(last):
         kind = "errors" if kind.startswith("error") else kind
@@ -130,17 +146,29 @@ def _run_pytest(version: str, pytest_args: list[str]) -> dict:
     return dict(version=version, ok=ok, rc=proc.returncode, seconds=time.monotonic() - t0, **counts)
 
 
-def cmd_test(versions: list[str], pytest_args: list[str]) -> int:
+def cmd_test(versions: list[str], pytest_args: list[str], jobs: int = 1) -> int:
+    """pytest on each version, ``jobs`` versions at once (their venvs set up first, one by one):
+    a test session leaves a core idle much of the time (Python between the GPU and Cycles
+    passes), so two sessions on two cores finish sooner than one after the other."""
+    import concurrent.futures
+
     results, skipped, broken = [], [], []
+    ready = []
     for v in versions:
         try:
-            results.append(_run_pytest(v, pytest_args or ["-q"]))
+            venv_python(v)
+            ready.append(v)
         except EnvError as exc:
             print("\n" + "!" * 78 + f"\n!! Blender {v} SKIPPED: {exc}\n" + "!" * 78, flush=True)
             skipped.append(v)
         except subprocess.CalledProcessError as exc:
             print(f"\n!! Blender {v}: setting up its venv failed: {exc}", flush=True)
             broken.append(v)
+    t0 = time.monotonic()
+    jobs = max(1, min(int(jobs), len(ready) or 1))
+    with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+        results = list(pool.map(lambda v: _run_pytest(v, pytest_args or ["-q"], live=jobs == 1), ready))
+    wall = time.monotonic() - t0
     print("\n===== hdribl test matrix =====")
     for r in results:
         status = "ok" if r["ok"] else f"FAILED (pytest exit {r['rc']})"
@@ -152,6 +180,8 @@ def cmd_test(versions: list[str], pytest_args: list[str]) -> int:
         print(f"Blender {v:4s}  FAILED (venv set-up)")
     passed = sum(r["passed"] for r in results)
     failed = sum(r["failed"] + r["errors"] for r in results) + len(broken)
+    if jobs > 1:
+        print(f"wall {wall:.0f} s for {len(results)} versions, {jobs} at a time")
     print(f"matrix: {passed} passed, {failed} failed")
     bad = broken or any(not r["ok"] for r in results) or (skipped and os.environ.get("CI"))
     return 1 if bad else 0
@@ -162,6 +192,8 @@ def main(argv: list[str]) -> int:
     sub = p.add_subparsers(dest="cmd", required=True)
     t = sub.add_parser("test", help="run the test suite on each supported Blender")
     t.add_argument("--versions", default=",".join(VERSIONS), help="comma list (default: all)")
+    t.add_argument("--jobs", type=int, default=int(os.environ.get("HDRIBL_TEST_JOBS", "1")),
+                   help="versions tested at once (default 1, or HDRIBL_TEST_JOBS)")
     t.add_argument("pytest_args", nargs=argparse.REMAINDER, help="after --: arguments for pytest")
     r = sub.add_parser("run", help="run a script (or -m MODULE) with one version's venv")
     r.add_argument("version")
@@ -172,7 +204,7 @@ def main(argv: list[str]) -> int:
     try:
         if a.cmd == "test":
             extra = a.pytest_args[1:] if a.pytest_args[:1] == ["--"] else a.pytest_args
-            return cmd_test([v.strip() for v in a.versions.split(",") if v.strip()], extra)
+            return cmd_test([v.strip() for v in a.versions.split(",") if v.strip()], extra, a.jobs)
         py = venv_python(a.version)
         if a.cmd == "python":
             print(py)
