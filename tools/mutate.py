@@ -1,7 +1,7 @@
 """Mutation check: does the test suite catch realistic bugs?
 
     make mutate                                   (Blender 5.0's venv; BLENDER=5.3 for another)
-    python3 scripts/blender_env.py run 5.0 -m tools.mutate [--list] [--only NAME ...] [--timeout S] [--keep] [--jobs N]
+    python3 scripts/blender_env.py run 5.0 -m tools.mutate [--list] [--only NAME ...] [--timeout S] [--keep] [--jobs N] [--record]
 
 (from the repository root; ``python tools/mutate.py`` works as well: it needs only the standard
 library, the tests it runs use the venv's.)
@@ -15,6 +15,10 @@ with ``pytest -x -q`` and a timeout, and restores the file. A mutant is *killed*
 tests fail (or time out). The kill table ends with the line ``N/M mutants killed``; the exit
 status is 1 if any mutant survives, 2 if the list no longer matches the code.
 
+``--record`` writes the test that killed each mutant to tools/mutate_killers.json; later runs
+try that test alone first (it usually still kills: one test instead of a file), then the
+mutant's whole list, so the recorded file only makes the check faster, never weaker.
+
 Each mutant runs with a fresh, empty probe disk cache (HDRIBL_CACHE_DIR), so a cube converted
 by unmutated code is never reused. Add a mutant whenever a bug is found; where one survives,
 the tests need strengthening, not the list shortening.
@@ -23,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import json
 import os
 import queue
 import shutil
@@ -1041,7 +1046,7 @@ MUTANTS = [
            "        d = cubemap.rotate_z(np.asarray(li.direction, np.float64), float(rotation))",
            ("tests/test_shadows_core.py::test_probe_light_turns_with_the_probe", "tests/test_shadows_gpu.py::test_probe_sun_turns_with_the_probe"),
            "a probe light turned by Rz(+rotation), against the cube"),
-    Mutant("shadow_residual_not_used", A + "gpu/probe_gpu.py",
+    Mutant("shadow_residual_not_used", A + "gpu/probe_cache.py",
            "        image = replace(base.image, pixels=found.residual.astype(np.float32), key=key)",
            "        image = replace(base.image, key=key)",
            ("tests/test_shadows_gpu.py::test_open_scene_renders_as_without_extraction",),
@@ -1284,6 +1289,23 @@ MUTANTS = [
     Mutant("lp_glsl_glossy_reads_world", S + "material/local_probe.glsl", "#define ggx_prefiltered local_ggx_prefiltered\n",
            "\n", ("tests/test_light_probe_cycles.py::test_sphere_in_room_matches_cycles",),
            "glossy surfaces keep the world's GGX levels inside a probe"),
+    # --- the World's Background node (bridge/probe.py world_background) ---------------------------
+    Mutant("world_strength_ignored", A + "bridge/probe.py", "            strength = bg.strength if bg is not None else 1.0",
+           "            strength = 1.0", ("tests/test_world_background.py::test_world_strength_scales_the_probe",),
+           "the World's Background Strength dropped (Cycles scales the texture by it)"),
+    Mutant("scaled_probe_unscaled", A + "core/probe_io.py", "    px = image.pixels * np.float32(strength)",
+           "    px = image.pixels * np.float32(1.0)", ("tests/test_world_background.py::test_world_strength_scales_the_probe",),
+           "the strength-scaled probe keeps the radiance at strength 1"),
+    Mutant("world_colour_lit_by_courtyard", A + "bridge/probe.py",
+           "        if s.use_world_environment and bg is not None and bg.color is not None:",
+           "        if False:", ("tests/test_world_background.py::test_world_colour_is_a_uniform_probe",),
+           "a plain World colour lit by the shipped probe (Cycles shows the colour)"),
+    Mutant("world_colour_without_strength", A + "bridge/probe.py",
+           "color=tuple(x * strength for x in c)", "color=c", ("tests/test_world_background.py::test_world_colour_is_a_uniform_probe",),
+           "the uniform World colour without its Strength"),
+    Mutant("world_unmodelled_silent", A + "bridge/probe.py", '                out.append("not modelled: " + "; ".join(bg.notes))',
+           "                pass", ("tests/test_world_background.py::test_what_the_world_does_not_model_is_named",),
+           "a World surface or colour source that is not modelled, dropped without a warning"),
 ]
 
 
@@ -1294,7 +1316,32 @@ def apply(text: str, m: Mutant) -> str:
     return text.replace(m.old, m.new)
 
 
-def run_mutant(scratch: str, m: Mutant, timeout: float) -> tuple[str, float, str]:
+KILLERS = os.path.join(ROOT, "tools", "mutate_killers.json")
+
+
+def load_killers() -> dict:
+    """Mutant name -> the test that killed it in the last recorded run (``--record``)."""
+    try:
+        with open(KILLERS, encoding="utf-8") as f:
+            return dict(json.load(f))
+    except (OSError, ValueError):
+        return {}
+
+
+def first_tests(m: Mutant, killer: str | None) -> list[tuple[str, ...]]:
+    """The test runs that decide mutant ``m``, in order: the test that killed it last time alone
+    (when it is still one of the mutant's test files), then its whole list. A mutant is killed
+    as soon as one run fails, so a known killer decides it in one test; a killer that passes
+    now (the tests or the code moved) costs one extra test before the full list."""
+    files = {t.split("::")[0] for t in m.tests}
+    runs = []
+    if killer and killer.split("::")[0] in files and killer not in m.tests:
+        runs.append((killer,))
+    runs.append(m.tests)
+    return runs
+
+
+def run_mutant(scratch: str, m: Mutant, timeout: float, killer: str | None = None) -> tuple[str, float, str]:
     """('killed' | 'timeout' | 'SURVIVED', seconds, the failing test or '')."""
     path = os.path.join(scratch, m.path)
     with open(path, encoding="utf-8") as f:
@@ -1306,11 +1353,15 @@ def run_mutant(scratch: str, m: Mutant, timeout: float) -> tuple[str, float, str
     try:
         with open(path, "w", encoding="utf-8") as f:
             f.write(mutated)
-        try:
-            r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *m.tests],
-                               cwd=scratch, env=env, capture_output=True, text=True, timeout=timeout)
-        except subprocess.TimeoutExpired:
-            return "timeout", time.perf_counter() - t0, ""
+        for tests in first_tests(m, killer):
+            try:
+                r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
+                                   cwd=scratch, env=env, capture_output=True, text=True,
+                                   timeout=max(1.0, timeout - (time.perf_counter() - t0)))
+            except subprocess.TimeoutExpired:
+                return "timeout", time.perf_counter() - t0, ""
+            if r.returncode != 0:
+                break
     finally:
         with open(path, "w", encoding="utf-8") as f:
             f.write(original)
@@ -1329,6 +1380,8 @@ def main(argv=None) -> int:
     p.add_argument("--only", nargs="+", metavar="NAME", help="run only these mutants")
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant (default 600)")
     p.add_argument("--keep", action="store_true", help="keep the scratch copy")
+    p.add_argument("--record", action="store_true",
+                   help=f"write each killed mutant's killing test to {os.path.relpath(KILLERS, ROOT)} (run first next time)")
     p.add_argument("--jobs", type=int, default=int(os.environ.get("HDRIBL_MUTATE_JOBS", "2")),
                    help="mutants run at once, each in its own copy of the tree (default 2, or HDRIBL_MUTATE_JOBS)")
     a = p.parse_args(argv)
@@ -1357,10 +1410,12 @@ def main(argv=None) -> int:
     for tree in trees:
         free.put(tree)
 
+    killers = load_killers()
+
     def one(m):
         tree = free.get()
         try:
-            status, secs, test = run_mutant(tree, m, a.timeout)
+            status, secs, test = run_mutant(tree, m, a.timeout, killers.get(m.name))
         finally:
             free.put(tree)
         print(f"  {status:8s} {secs:6.1f} s  {m.name}  {test}", flush=True)
@@ -1382,6 +1437,16 @@ def main(argv=None) -> int:
     for m, status, secs, test in rows:
         print(f"{m.name:{w}s}  {m.path:{fw}s}  {status:8s}  {secs:6.1f}s  {test}")
     killed = sum(1 for _, status, *_ in rows if status != "SURVIVED")
+    if a.record:
+        for m, status, _secs, test in rows:
+            if status == "killed" and "::" in test:
+                killers[m.name] = test
+            else:
+                killers.pop(m.name, None)
+        known = {m.name for m in MUTANTS}
+        with open(KILLERS, "w", encoding="utf-8") as f:
+            json.dump({k: v for k, v in sorted(killers.items()) if k in known}, f, indent=0, sort_keys=True)
+            f.write("\n")
     print(f"total {total:.0f} s")
     print(f"{killed}/{len(rows)} mutants killed")
     return 0 if killed == len(rows) else 1
