@@ -145,6 +145,9 @@ def test_bridge_reads_blender_probe_settings(addon):
     data.use_custom_parallax = False
     assert local_probe(ob, np.array(ob.matrix_basis)).parallax_type == "ELIPSOID"
     assert not any("probe" in w for w in sync.render_warnings(scene))
+    data.visibility_collection = bpy.data.collections.new("lp_vis")
+    assert any("visibility collection" in w and repr(ob.name) in w for w in sync.render_warnings(scene))
+    data.visibility_collection = None
     plane = bpy.data.objects.new("PlaneProbe", bpy.data.lightprobes.new("PlaneProbe", "PLANE"))
     scene.collection.objects.link(plane)
     assert any("'PlaneProbe'" in w and "sphere probes" in w for w in sync.render_warnings(scene))

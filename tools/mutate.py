@@ -1306,6 +1306,10 @@ MUTANTS = [
     Mutant("world_unmodelled_silent", A + "bridge/probe.py", '                out.append("not modelled: " + "; ".join(bg.notes))',
            "                pass", ("tests/test_world_background.py::test_what_the_world_does_not_model_is_named",),
            "a World surface or colour source that is not modelled, dropped without a warning"),
+    Mutant("lp_visibility_collection_silent", A + "bridge/light_probes.py",
+           '                   and getattr(o.data, "visibility_collection", None) is not None)', "                   and False)",
+           ("tests/test_light_probe_gpu.py::test_bridge_reads_blender_probe_settings",),
+           "a sphere probe's Visibility Collection dropped without a warning"),
 ]
 
 

@@ -42,3 +42,15 @@ def light_probe_settings(scene, probes: tuple) -> LightProbeSettings | None:
         return None
     return LightProbeSettings(probes=tuple(probes), resolution=int(s.light_probe_resolution),
                               auto_update=bool(s.light_probe_auto_update), bake_token=int(s.light_probe_bake))
+
+
+def probe_notes(scene) -> list[str]:
+    """What the scene's sphere probes set that is not modelled, one line (render warning): a
+    Visibility Collection (the captures see every object not hidden from sphere probes by its
+    own Object > Visibility > Light Probes > Sphere)."""
+    names = sorted(o.name for o in scene.objects if is_sphere_probe(o) and not o.hide_render
+                   and getattr(o.data, "visibility_collection", None) is not None)
+    if not names:
+        return []
+    return [f"light probe visibility collection ({', '.join(repr(n) for n in names[:3])}): not modelled, "
+            "the capture sees every object that Object > Visibility > Light Probes > Sphere does not hide"]

@@ -12,7 +12,7 @@ import bpy
 import numpy as np
 
 from ..core.scene_data import NO_MATERIAL, CameraData, FrameData, InstanceData, MaterialData, MeshData
-from .light_probes import is_sphere_probe, light_probe_settings, local_probe
+from .light_probes import is_sphere_probe, light_probe_settings, local_probe, probe_notes
 from .lights import is_supported_lamp, sun_light
 from .materials import HOLDOUT, material_data, material_note
 from .meshes import curves_arrays, mesh_arrays, mesh_requests, pointcloud_arrays
@@ -92,7 +92,7 @@ def render_warnings(scene, object_types: dict | None = None) -> list[str]:
             if obj.type in NOT_DRAWN and not obj.hide_render and not is_supported_lamp(obj):
                 if not is_sphere_probe(obj):  # drawn: captured (bridge/light_probes.py)
                     object_types.setdefault(obj.type, set()).add(obj.name)
-    return scene_warnings(scene) + unmodelled(scene, object_types)
+    return scene_warnings(scene) + unmodelled(scene, object_types) + probe_notes(scene)
 
 
 def _geometry_key(obj) -> str:
