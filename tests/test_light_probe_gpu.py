@@ -190,3 +190,17 @@ def test_viewport_reads_the_probe_as_the_final_render(addon, gpu_run):
     view, n0, n1 = gpu_run(_viewport_draws, region, W, H)
     assert n0 == 1 and n1 == 1
     assert np.abs(view - final).max() < 1e-6  # measured 0
+
+
+def test_identical_capture_reads_its_levels_from_the_disk_cache(addon):
+    """A capture is keyed by its content: Bake of an unchanged scene captures again and reads
+    the GGX levels the first capture built from the probe disk cache (core/probe_store.py)."""
+    scene = room.make_room_scene("GLOSSY", 16, 16, name="hdribl_lp_disk")
+    scene.hdribl.light_probe_resolution = "64"
+    _img, first = _render(scene)
+    name, = first["active"]
+    with bpy.context.temp_override(scene=scene):
+        bpy.ops.hdribl.light_probes_bake()
+    _img, again = _render(scene)
+    assert again["captures"] == first["captures"] + 1
+    assert again["glossy_cached"][name] >= 2  # the two levels around 0.15, from disk

@@ -1310,6 +1310,10 @@ MUTANTS = [
            '                   and getattr(o.data, "visibility_collection", None) is not None)', "                   and False)",
            ("tests/test_light_probe_gpu.py::test_bridge_reads_blender_probe_settings",),
            "a sphere probe's Visibility Collection dropped without a warning"),
+    Mutant("lp_capture_not_disk_cached", A + "gpu/light_probes.py", "stats=probe_stats(pixels), key=key)",
+           'stats=probe_stats(pixels), key="")',
+           ("tests/test_light_probe_gpu.py::test_identical_capture_reads_its_levels_from_the_disk_cache",),
+           "a capture's GGX levels and irradiance built again for identical content (no disk cache)"),
 ]
 
 

@@ -11,7 +11,7 @@ any local probe (one bounce, as EEVEE's capture sees surfaces lit by the world o
 scene-linear HDR of each view back, resamples the six views to a latitude-longitude image
 (core/light_probe.py faces_to_latlong) and makes it a GPUProbe exactly as the world probe is
 made from its file (gpu/probe_gpu.py: the cube, irradiance, GGX levels, all on demand): the
-same code prefilters both.
+same code prefilters both, and the disk cache keeps what it builds by the capture's content.
 
 Re-capture happens only when what a capture sees changed: its fingerprint holds the probe, the
 capture size, the world probe request, the lights, the shadow and AO settings, and the mesh
@@ -26,6 +26,7 @@ blend with the world probe per fragment over the falloff.
 """
 from __future__ import annotations
 
+import hashlib
 import re
 from dataclasses import replace
 
@@ -220,8 +221,12 @@ class LightProbePass:
             faces.append(np.array(self._pipe.render(view, read_hdr=True, read_display=False).hdr[..., :3]))
         pixels = core_lp.faces_to_latlong(faces, cams, 2 * size) * float(lp.intensity)
         pixels = np.nan_to_num(np.maximum(pixels, 0.0), nan=0.0, posinf=0.0).astype(np.float32)
+        # keyed by its content: the irradiance and GGX levels built from it go to the probe disk
+        # cache (core/probe_store.py), so an identical capture (the same scene in a later
+        # session, a Bake that changed nothing) reads them back instead of building them
+        key = "capture:" + hashlib.sha256(pixels.tobytes()).hexdigest()
         image = ProbeImage(pixels=pixels, path=f"light probe {lp.name}", layout="LATLONG",
-                           source_size=(4 * size, 2 * size), stats=probe_stats(pixels))
+                           source_size=(4 * size, 2 * size), stats=probe_stats(pixels), key=key)
         request = ProbeRequest(path=image.path, storage=frame.probe.storage, cube_size=int(size),
                                irradiance=frame.probe.irradiance)
         gp = probe_gpu.GPUProbe(image, request)
@@ -260,4 +265,5 @@ class LightProbePass:
         return {"captures": self.captures, "capture_ms": self.capture_ms,
                 "active": [lp.name for lp, _g, _u in self._active], "readers": len(self._assign),
                 # each read probe's irradiance and GGX levels (built once per capture, on demand)
-                "build_ms": {lp.name: gp.irradiance_ms + gp.glossy_ms for lp, gp, _u in self._active}}
+                "build_ms": {lp.name: gp.irradiance_ms + gp.glossy_ms for lp, gp, _u in self._active},
+                "glossy_cached": {lp.name: gp.glossy_cached for lp, gp, _u in self._active}}
