@@ -204,3 +204,26 @@ def test_identical_capture_reads_its_levels_from_the_disk_cache(addon):
     _img, again = _render(scene)
     assert again["captures"] == first["captures"] + 1
     assert again["glossy_cached"][name] >= 2  # the two levels around 0.15, from disk
+
+
+def test_viewport_accumulation_restarts_when_a_probe_changes():
+    """The viewport's accumulation key (gpu/scene_aa.py) holds the frame's sphere probes: a
+    moved probe, another influence or a Bake restarts the jittered mean."""
+    from dataclasses import replace
+
+    from hdribl_addon.core import light_probe as core_lp
+    from hdribl_addon.core.post_settings import PostSettings
+    from hdribl_addon.core.scene_data import CameraData, FrameData, ProbeRequest, look_at_view, perspective_matrix
+    from hdribl_addon.gpu.scene_aa import accumulation_key
+
+    cam = CameraData(view=look_at_view((0, -4, 0), (0, 0, 0)), projection=perspective_matrix(0.7, 1.0, 0.1, 100.0),
+                     width=8, height=8)
+    frame = FrameData(camera=cam, probe=ProbeRequest("x.exr"), post=PostSettings())
+    probe = core_lp.LocalProbe(name="p", matrix=tuple(np.eye(4).ravel()))
+    with_probe = replace(frame, light_probes=core_lp.LightProbeSettings(probes=(probe,)))
+    keys = {accumulation_key(f, f.aa) for f in (frame, with_probe,
+                                                 replace(with_probe, light_probes=replace(with_probe.light_probes, bake_token=2)),
+                                                 replace(with_probe, light_probes=core_lp.LightProbeSettings(
+                                                     probes=(replace(probe, influence_distance=3.0),))))}
+    assert len(keys) == 4
+    assert accumulation_key(with_probe, with_probe.aa) == accumulation_key(replace(with_probe), with_probe.aa)

@@ -35,7 +35,7 @@ f = clamp(2 roughness - 1, 0, 1).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -93,7 +93,6 @@ class LightProbeSettings:
     resolution: int = DEFAULT_RESOLUTION  # face size of each capture
     auto_update: bool = True  # re-capture when something in a probe's range changed; False: keep the bake
     bake_token: int = 0  # scene.hdribl.light_probe_bake: a new value forces a capture (Bake operator)
-    meta: dict = field(default_factory=dict, compare=False, hash=False)
 
 
 def _unit_frame(world: np.ndarray, distance: float) -> np.ndarray:
@@ -229,5 +228,3 @@ def block(probe: LocalProbe) -> np.ndarray:
                        float(probe.parallax_type == "BOX"), 0.0], np.float32)
     return np.concatenate([infl.T.ravel(), par.T.ravel(), pos, params])
 
-
-LOCAL_PROBE_BLOCK = "struct LocalProbeBlock {\n  mat4 influence;\n  mat4 parallax;\n  vec4 position;\n  vec4 params;\n};\n"

@@ -104,12 +104,14 @@ class LightProbePass:
         self._active: list = []  # (LocalProbe, GPUProbe, LocalProbeBlock buffer) of this frame
         self._assign: dict = {}  # id(instance) -> index into _active
         self._inside: set = set()  # id(instance) of those whose whole box has weight 1
+        self._ubos: dict = {}  # LocalProbe -> its LocalProbeBlock buffer
 
     def release(self) -> None:
         if self._pipe is not None:
             self._pipe.release()
         self._pipe = None
         self._kept.clear()
+        self._ubos.clear()
         self._active, self._assign = [], {}
 
     # --- what a capture sees -------------------------------------------------------------
@@ -159,6 +161,9 @@ class LightProbePass:
         probes = tuple(p for p in settings.probes if p.is_valid())
         for name in set(self._kept) - {p.name for p in probes}:  # a probe deleted or made invalid
             del self._kept[name]
+        if len(self._bbox) > 4096 or len(self._ubos) > 256:  # the viewport's edits make new versions
+            self._bbox.clear()
+            self._ubos.clear()
         chosen, readers, inside = {}, {}, set()
         for inst in frame.instances:
             if not any(m.brdf in READERS and not m.shadow_catcher for m in inst.materials):
@@ -186,7 +191,9 @@ class LightProbePass:
             if rough:
                 gp.ensure_glossy(rough)
             index[i] = len(self._active)
-            self._active.append((lp, gp, gpu.types.GPUUniformBuf(core_lp.block(lp))))
+            if lp not in self._ubos:
+                self._ubos[lp] = gpu.types.GPUUniformBuf(core_lp.block(lp))
+            self._active.append((lp, gp, self._ubos[lp]))
         self._assign = {k: index[i] for k, i in chosen.items() if i in index}
         self._inside = inside
 
