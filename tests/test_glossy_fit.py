@@ -19,7 +19,7 @@ def _sphere_rays(k: int, seed: int = 3):
 
 
 def test_split_sum_below_the_table():
-    """At roughness <= FIT_ROUGHNESS[0] the model reads the split sum's one lookup along r at the
+    """At roughness <= FIT_ROUGHNESS[0] (0.2 since issue 27) the model reads the split sum's one lookup along r at the
     surface's roughness (both lookups), so it is not used there (uses_fit)."""
     v, n = _sphere_rays(50)
     r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
@@ -29,13 +29,13 @@ def test_split_sum_below_the_table():
         calls.append((d, rough))
         return np.concatenate([d, rough[:, None]], -1)[:, 1:]
 
-    for rough in (0.1, 0.3):
+    for rough in (0.1, 0.2):
         calls.clear()
         ggx_fit.radiance(v, n, rough, fake)
         for d, rr in calls:
             np.testing.assert_allclose(d, r, atol=1e-12)
             np.testing.assert_allclose(rr, rough, atol=1e-12)
-    assert not ggx_fit.uses_fit(0.3) and ggx_fit.uses_fit(0.31) and ggx_fit.uses_fit(0.0, textured=True)
+    assert not ggx_fit.uses_fit(0.2) and ggx_fit.uses_fit(0.21) and ggx_fit.uses_fit(0.0, textured=True)
     # the directions: t = 0 is r, t = 1 is n, and they stay unit
     np.testing.assert_allclose(ggx_fit.toward_normal(r, n, 1.0), n, atol=1e-9)
     np.testing.assert_allclose(np.linalg.norm(ggx_fit.toward_normal(r, n, 0.7), axis=-1), 1.0, atol=1e-12)

@@ -53,20 +53,28 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=96, help="random frames per probe and cell")
     ap.add_argument("--nv-bins", type=int, default=ggx_fit.FIT_NV)
     ap.add_argument("--span", type=float, default=ggx_fit.FIT_SPAN)
-    ap.add_argument("--rows", default=",".join(str(r) for r in ggx_fit.FIT_ROUGHNESS), help="roughness rows")
+    ap.add_argument("--rows", default=",".join(str(r) for r in ggx_fit.FIT_ROUGHNESS[ggx_fit.FIT_LOW:]),
+                    help="roughness rows fitted upwards, each cell kept close to the row below; the first is the "
+                    "split sum's identity while they are fitted")
+    ap.add_argument("--low-rows", default=",".join(str(r) for r in ggx_fit.FIT_ROUGHNESS[ggx_fit.FIT_LOW:0:-1]),
+                    help="rows fitted downwards afterwards, the first of them from the second of --rows, each kept "
+                    "close to the row above (the grazing-angle rows of issue 27: the first of --rows is refitted "
+                    "and the identity row moves one step below the last)")
     args = ap.parse_args(argv)
     # the table to print
     ggx_fit.FIT_NV, ggx_fit.FIT_SPAN = args.nv_bins, args.span
-    ggx_fit.FIT_ROUGHNESS = tuple(float(r) for r in args.rows.split(","))
+    up = tuple(float(r) for r in args.rows.split(","))
+    low = tuple(float(r) for r in args.low_rows.split(",")) if args.low_rows else ()
     probes = [probe_maps(p) for p in args.probes.split(",")]
     nb = ggx_fit.FIT_NV
-    table = np.zeros((len(ggx_fit.FIT_ROUGHNESS), nb, 5))
-    table[0] = ggx_fit.IDENTITY
-    for i, rough in enumerate(ggx_fit.FIT_ROUGHNESS[1:], 1):
+    table = {up[0]: np.tile(np.asarray(ggx_fit.IDENTITY, np.float64), (nb, 1))}
+
+    def fit_row(rough, above, seed0):
         sel = np.nonzero(np.abs(GRID - rough) <= ggx_fit.FIT_SPAN + 1e-9)[0]
+        row = np.zeros((nb, 5))
         for j in reversed(range(nb)):
             t0 = time.time()
-            rng = np.random.default_rng(1000 * i + j)
+            rng = np.random.default_rng(seed0 + j)
             ps, ts = [], []
             for maps, img in probes:
                 v, n = ggx_fit.random_frames((j / nb, (j + 1) / nb), args.frames, rng)
@@ -74,12 +82,26 @@ def main(argv=None) -> int:
                 r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
                 d = np.stack([ggx_fit.toward_normal(r, n, t) for t in ggx_fit.FIT_T])
                 ps.append(read_maps(maps[sel], d))
-            prev = table[i - 1, j] if j == nb - 1 else 0.5 * (table[i - 1, j] + table[i, j + 1])
+            prev = above[j] if j == nb - 1 else 0.5 * (above[j] + row[j + 1])
             err, params = ggx_fit.search(np.concatenate(ps, 2), np.concatenate(ts), GRID[sel] - rough, prev)
-            table[i, j] = params
+            row[j] = params
             print(f"# roughness {rough} n.v bin {j}: mean error {err:.4f} {np.round(params, 3)} [{time.time() - t0:.1f} s]",
                   file=sys.stderr, flush=True)
-    print(format_table(table, f"fitted on {', '.join(args.probes.split(','))}; {args.frames} frames per probe and cell"))
+        return row
+
+    for i, rough in enumerate(up[1:], 1):  # upwards, each row kept close to the one below
+        table[rough] = fit_row(rough, table[up[i - 1]], 1000 * i)
+    above = up[0]
+    for k, rough in enumerate(low):  # downwards from the identity row, each close to the one above
+        table[rough] = fit_row(rough, table[up[1]] if k == 0 else table[above], 90000 + 1000 * k)
+        above = rough
+    rows = tuple(sorted(table))
+    if low:  # the identity row moves below the lowest fitted one
+        rows = (round(low[-1] - (up[1] - up[0]), 3),) + rows
+        table[rows[0]] = np.tile(np.asarray(ggx_fit.IDENTITY, np.float64), (nb, 1))
+    ggx_fit.FIT_ROUGHNESS = rows
+    print(format_table(np.stack([table[r] for r in rows]),
+                       f"fitted on {', '.join(args.probes.split(','))}; {args.frames} frames per probe and cell"))
     return 0
 
 
