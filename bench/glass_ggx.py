@@ -15,9 +15,10 @@ ggx_level_count  error of the prefiltered radiance that the shader interpolates 
                  prefilter, same samples), for level sets of 3 to 17 levels (CPU only).
 glass_models     frame time of a glass sphere with two interfaces (back-face pass + exit
                  search) against the single interface and a mirror, at the bench size.
-glossy_fit       frame time of a rough metal sphere with the fitted two-lookup lobe
-                 (GLOSSY_FIT) against the split sum and a mirror, and both's fp64 error
-                 against the exact GGX integral on the Cycles test's rough metals.
+glossy_fit       frame time of a rough metal sphere (roughness 0.6, and 0.3: issue 27's
+                 grazing-angle row) with the fitted two-lookup lobe (GLOSSY_FIT) against
+                 the split sum and a mirror, and both's fp64 error against the exact GGX
+                 integral on the Cycles test's rough metals and courtyard at 0.3.
 """
 from __future__ import annotations
 
@@ -182,32 +183,37 @@ def glass_models(ctx):
 
 @case("glossy_fit")
 def glossy_fit(ctx):
-    """A rough metal sphere (roughness 0.6) with the fitted two-lookup lobe (GLOSSY_FIT,
-    core/ggx_fit.py) against the split sum's one lookup (the fit switched off for that row) and
-    a mirror: full frame wall ms, medians of ``--repeat`` rounds that run every row once, the
-    ratios; and the specular layer's fp64 error against the exact GGX integral on the GLOSSY
-    Cycles test's rough metals (glossy_errors below, every 12th pixel; --quick: 0.6 only, every
-    36th; tools/measure_glossy_fit.py prints the same for every case and probe)."""
+    """A rough metal sphere (roughness 0.6; and 0.3, the fit's grazing-angle row of issue 27,
+    rows ``*_0.3``) with the fitted two-lookup lobe (GLOSSY_FIT, core/ggx_fit.py) against the
+    split sum's one lookup (the fit switched off for the split_sum rows) and a mirror: full frame
+    wall ms, medians of ``--repeat`` rounds that run every row once, the ratios; and the specular
+    layer's fp64 error against the exact GGX integral on the GLOSSY Cycles test's rough metals
+    and courtyard at 0.3 (glossy_errors below, every 12th pixel; --quick: 0.6 only, every 36th;
+    tools/measure_glossy_fit.py prints the same for every case and probe)."""
     import contextlib
 
     from hdribl_addon.core.scene_data import MaterialData
     from hdribl_addon.gpu import materials
 
     metal = MaterialData("GLOSSY", (0.9, 0.9, 0.9), 1.5, roughness=0.6, metallic=1.0)
+    metal3 = MaterialData("GLOSSY", (0.9, 0.9, 0.9), 1.5, roughness=0.3, metallic=1.0)
 
     @contextlib.contextmanager
     def split_sum(name):
         real = materials.glossy_fit
-        if name == "split_sum":
+        if name.startswith("split_sum"):
             materials.glossy_fit = lambda material: False  # the split sum's variant
         try:
             yield
         finally:
             materials.glossy_fit = real
 
-    ms = _sphere_times(ctx, {"fit": metal, "split_sum": metal, "mirror": MaterialData("MIRROR")}, split_sum)
-    rows = {k: dict(ms=round(v, 1), over_split_sum=round(v / ms["split_sum"], 2)) for k, v in ms.items()}
-    cases = [c for c in GLOSSY_CASES if c[0] in (("metal_0.6",) if ctx.quick else ("metal_0.45", "metal_0.6"))]
+    ms = _sphere_times(ctx, {"fit": metal, "split_sum": metal, "fit_0.3": metal3, "split_sum_0.3": metal3,
+                             "mirror": MaterialData("MIRROR")}, split_sum)
+    rows = {k: dict(ms=round(v, 1), over_split_sum=round(v / ms["split_sum_0.3" if k.endswith("_0.3") else "split_sum"], 2))
+            for k, v in ms.items()}
+    cases = [c for c in GLOSSY_CASES
+             if c[0] in (("metal_0.6",) if ctx.quick else ("metal_0.3", "metal_0.3_courtyard", "metal_0.45", "metal_0.6"))]
     for c in cases:
         for label, (med, p90, ratio) in glossy_errors(c, 36 if ctx.quick else 12).items():
             rows[f"{c[0]}_{label.replace(' ', '_')}"] = dict(median_err=round(med, 4), p90_err=round(p90, 4),
@@ -219,8 +225,9 @@ def glossy_fit(ctx):
 # (DFG albedo times the lookups, read from the GPU's prefiltered levels' fp64 twin
 # ggx.prefiltered_lookup) against the exact GGX integral over the probe (ggx.specular_reference,
 # which matches Cycles at 1.05-1.7 % median). (name, hdri, roughness, F0):
-# tests/test_glossy_cycles.py's spheres (a dielectric's F0 0.04)
+# tests/test_glossy_cycles.py's spheres (a dielectric's F0 0.04), and courtyard at 0.3 (issue 27)
 GLOSSY_CASES = [("metal_0.3", "forest.exr", 0.3, (0.95, 0.64, 0.54)),
+                ("metal_0.3_courtyard", "courtyard.exr", 0.3, (0.9, 0.9, 0.9)),  # tests/test_glossy_grazing.py
                 ("metal_0.45", "courtyard.exr", 0.45, (0.95, 0.95, 0.95)),
                 ("metal_0.6", "city.exr", 0.6, (0.9, 0.9, 0.9)),
                 ("dielectric_0.15", "forest.exr", 0.15, (0.04, 0.04, 0.04)),

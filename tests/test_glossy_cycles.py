@@ -1,7 +1,8 @@
 """The GLOSSY BRDF (GGX split sum, core/ggx.py) against Cycles in the same process: Principled
 BSDF spheres (scenes/cycles_reference.py scene, 96 x 96), the material's ``hdribl.brdf`` left
-unset so it is derived from the nodes as a user's material is. Roughness above 0.3 reads the
-fitted two-lookup lobe (GLOSSY_FIT, core/ggx_fit.py) instead of the split sum's one lookup.
+unset so it is derived from the nodes as a user's material is. Roughness above 0.2 reads the
+fitted two-lookup lobe (GLOSSY_FIT, core/ggx_fit.py) instead of the split sum's one lookup
+(issue 27 moved that from 0.3 to 0.2: the fit's 0.3 row, tests/test_glossy_grazing.py).
 
 Before GLOSSY (the report's BRDFs only: a Principled metal rendered as a perfect mirror, a
 dielectric as plain diffuse) the issue measured a median error of 50 % for a metal at roughness
@@ -31,7 +32,8 @@ CASES = [
 
 # (ratio, median) bounds. The issue's targets (ratio within 3 %, median <= 5 %, <= 2.5 % for
 # dielectrics), met by every case. Measured (Blender 5.0.1, Cycles 256 spp; Cycles' own noise
-# 1.3-2.5 % median): metal_0.3 0.9835 / 4.7 % (p90 18 %; the split sum); metal_0.45 1.0028 /
+# 1.3-2.5 % median): metal_0.3 1.0032 / 4.3 % (p90 12 %; the split sum before issue 27's 0.3 row of
+# the fit: 0.9835 / 4.7 %, p90 18 %); metal_0.45 1.0028 /
 # 4.7 % and metal_0.6 0.9850 / 3.9 % with the fitted two-lookup lobe (GLOSSY_FIT, core/ggx_fit.py,
 # fitted on other probes than courtyard and city; the split sum gave 1.0233 / 11.7 % and
 # 0.9343 / 9.0 %: its n = v = r lobe cannot follow the stretched, off-specular lobe of a rough

@@ -680,6 +680,19 @@ MUTANTS = [
            "return material.brdf in NEEDS_GLOSSY and ggx_fit.uses_fit(",
            "return False and ggx_fit.uses_fit(", ("tests/test_glossy_fit.py", "tests/test_glossy_cycles.py"),
            "rough GLOSSY materials keep the split sum"),
+    # --- the fit's grazing-angle row (issue 27) ---------------------------------------------------
+    Mutant("glossy_fit_from_0.3_again", A + "core/ggx_fit.py",
+           "return bool(textured) or float(roughness) > FIT_ROUGHNESS[0]",
+           "return bool(textured) or float(roughness) > FIT_ROUGHNESS[1]",
+           ("tests/test_glossy_fit.py", "tests/test_glossy_grazing.py"),
+           "roughness 0.3 reads the split sum's one lookup again"),
+    Mutant("glossy_fit_grazing_row_identity", A + "core/ggx_fit.py",
+           "        (0.20, -0.20, 0.50, 0.10, 0.20), (0.00, -0.20, 0.30, 0.00, 0.30),\n"
+           "        (-0.05, -0.15, 0.30, 0.00, 0.30), (0.00, -0.15, 0.20, 0.00, 0.30),",
+           "        (0.00, 0.00, 0.00, 0.00, 0.50), (0.00, 0.00, 0.00, 0.00, 0.50),\n"
+           "        (0.00, 0.00, 0.00, 0.00, 0.50), (0.00, 0.00, 0.00, 0.00, 0.50),",
+           ("tests/test_glossy_grazing.py",),
+           "the 0.3 row's grazing cells (n.v < 0.5) the split sum's identity"),
     Mutant("glossy_node_always_mirror", A + "bridge/materials.py",
            'if rough > 0.0 or "roughness" in names:\n            # a rough Glossy BSDF',
            'if False:\n            # a rough Glossy BSDF', ("tests/test_texture_inputs.py",),
