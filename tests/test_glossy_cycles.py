@@ -1,8 +1,8 @@
 """The GLOSSY BRDF (GGX split sum, core/ggx.py) against Cycles in the same process: Principled
 BSDF spheres (scenes/cycles_reference.py scene, 96 x 96), the material's ``hdribl.brdf`` left
-unset so it is derived from the nodes as a user's material is. Roughness above 0.2 reads the
+unset so it is derived from the nodes as a user's material is. Roughness above 0.1 reads the
 fitted two-lookup lobe (GLOSSY_FIT, core/ggx_fit.py) instead of the split sum's one lookup
-(issue 27 moved that from 0.3 to 0.2: the fit's 0.3 row, tests/test_glossy_grazing.py).
+(issue 27 moved that from 0.3 to 0.1: the fit's 0.2 and 0.3 rows, tests/test_glossy_grazing.py).
 
 Before GLOSSY (the report's BRDFs only: a Principled metal rendered as a perfect mirror, a
 dielectric as plain diffuse) the issue measured a median error of 50 % for a metal at roughness

@@ -19,7 +19,7 @@ def _sphere_rays(k: int, seed: int = 3):
 
 
 def test_split_sum_below_the_table():
-    """At roughness <= FIT_ROUGHNESS[0] (0.2 since issue 27) the model reads the split sum's one lookup along r at the
+    """At roughness <= FIT_ROUGHNESS[0] (0.1 since issue 27) the model reads the split sum's one lookup along r at the
     surface's roughness (both lookups), so it is not used there (uses_fit)."""
     v, n = _sphere_rays(50)
     r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
@@ -29,13 +29,13 @@ def test_split_sum_below_the_table():
         calls.append((d, rough))
         return np.concatenate([d, rough[:, None]], -1)[:, 1:]
 
-    for rough in (0.1, 0.2):
+    for rough in (0.05, 0.1):
         calls.clear()
         ggx_fit.radiance(v, n, rough, fake)
         for d, rr in calls:
             np.testing.assert_allclose(d, r, atol=1e-12)
             np.testing.assert_allclose(rr, rough, atol=1e-12)
-    assert not ggx_fit.uses_fit(0.2) and ggx_fit.uses_fit(0.21) and ggx_fit.uses_fit(0.0, textured=True)
+    assert not ggx_fit.uses_fit(0.1) and ggx_fit.uses_fit(0.11) and ggx_fit.uses_fit(0.0, textured=True)
     # the directions: t = 0 is r, t = 1 is n, and they stay unit
     np.testing.assert_allclose(ggx_fit.toward_normal(r, n, 1.0), n, atol=1e-9)
     np.testing.assert_allclose(np.linalg.norm(ggx_fit.toward_normal(r, n, 0.7), axis=-1), 1.0, atol=1e-12)
@@ -128,7 +128,9 @@ def test_level0_side_left_out_only_where_no_lookup_reads_it():
         assert not skip or lowest > ggx.ROUGHNESS_LEVELS[1], (r, lowest)
         assert skip or lowest <= ggx.ROUGHNESS_LEVELS[1] + materials.LEVEL0_MARGIN + 1e-6, (r, lowest)
         skipped += skip
-    assert skipped > 80  # every roughness above ~0.11, Blender's default 0.5 among them
+    # every roughness above ~0.31 (issue 27's 0.2 and 0.3 rows of the fit read down to 0.05 / 0.1;
+    # before them: every roughness above ~0.11), Blender's default 0.5 among them
+    assert skipped >= 65
     assert materials.glossy_skips_level0(MaterialData("GLOSSY", roughness=0.5))
     tex = MaterialData("GLOSSY", roughness=0.5, graph=nodegraph.image_inputs({"roughness": (TextureRef("img"), "R")}))
     assert not materials.glossy_skips_level0(tex)

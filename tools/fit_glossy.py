@@ -8,8 +8,8 @@ grid (the GPU prefilter's fp64 twin), the grid search of ggx_fit.search.
     python3 scripts/blender_env.py run 5.0 -m tools.fit_glossy [--probes forest,interior,studio,sunset]   (repo root)
 
 The rows --rows (0.3 ... 1.0) are fitted upwards from an identity row at the first (issue 13's
-table), then --low-rows (0.3) downwards from the second, each cell kept close to the row above,
-and the identity row moves one step below (0.2): issue 27's grazing-angle row. The defaults
+table), then --low-rows (0.3, 0.2) downwards from the second, each cell kept close to the row
+above, and the identity row moves one step below the last (0.1): issue 27's grazing-angle rows. The defaults
 print core/ggx_fit.py's FIT_TABLE (~6 minutes on the loaded 2-core machine).
 """
 from __future__ import annotations

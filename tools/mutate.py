@@ -683,9 +683,9 @@ MUTANTS = [
     # --- the fit's grazing-angle row (issue 27) ---------------------------------------------------
     Mutant("glossy_fit_from_0.3_again", A + "core/ggx_fit.py",
            "return bool(textured) or float(roughness) > FIT_ROUGHNESS[0]",
-           "return bool(textured) or float(roughness) > FIT_ROUGHNESS[1]",
+           "return bool(textured) or float(roughness) > FIT_ROUGHNESS[2]",
            ("tests/test_glossy_fit.py", "tests/test_glossy_grazing.py"),
-           "roughness 0.3 reads the split sum's one lookup again"),
+           "roughness 0.3 and below read the split sum's one lookup again"),
     Mutant("glossy_fit_grazing_row_identity", A + "core/ggx_fit.py",
            "        (0.20, -0.20, 0.50, 0.10, 0.20), (0.00, -0.20, 0.30, 0.00, 0.30),\n"
            "        (-0.05, -0.15, 0.30, 0.00, 0.30), (0.00, -0.15, 0.20, 0.00, 0.30),",

@@ -29,15 +29,16 @@ probe's texels with n·l > 0); the candidates read P from the GPU prefilter's ow
 the near-best candidates the one closest to the neighbouring cell's parameters is kept, so
 the table interpolates smoothly. The table is fitted on forest, interior, studio and sunset
 (Blender's bundled HDRIs) only: the Cycles test's rough metals (courtyard, city) are held out.
-At and below FIT_ROUGHNESS[0] (0.2) the table is the split sum itself (Δ = t = 0; uses_fit then
+At and below FIT_ROUGHNESS[0] (0.1) the table is the split sum itself (Δ = t = 0; uses_fit then
 keeps the one-lookup variant). Issue 13 fitted the rows 0.4 ... 1.0 upwards from an identity row
-at 0.3; issue 27 fitted the 0.3 row downwards from the 0.4 one (FIT_LOW) and moved the identity
-to 0.2: at 0.3 the split sum is right where the lobe is n = v = r-like and wrong at grazing
-angles under a low bright source (courtyard's sphere rim: 12.7 % median, p90 57 % against the
-exact integral; with the row 5.7 % / 15 %, tests/test_glossy_grazing.py). A fitted 0.2 row was
-tried and dropped: it helped courtyard (9.4 -> 5.5 %) but made forest's metal and the 0.15
-dielectric's specular layer worse (2.7 -> 4.8 %, 4.1 -> 4.9 %). The default arguments of
-tools/fit_glossy.py reproduce FIT_TABLE.
+at 0.3; issue 27 fitted the 0.3 and 0.2 rows downwards from the 0.4 one (FIT_LOW) and moved the
+identity to 0.1: at 0.2-0.3 the split sum is right where the lobe is n = v = r-like and wrong at
+grazing angles under a low bright source (courtyard's sphere to the rim at 0.3: 12.7 % median,
+p90 57 % against the exact integral; with the row 5.7 % / 15 %, tests/test_glossy_grazing.py).
+The 0.2 row costs forest's metal at 0.2 in fp64 (2.7 -> 4.8 % median against the exact
+integral, on the inner disc) but not against Cycles (4.20 -> 4.22 %, p90 18 -> 15 %, ratio
+0.996 -> 1.020), and takes courtyard's 0.2 metal from 9.8 to 5.0 % (rim, Cycles). The default
+arguments of tools/fit_glossy.py reproduce FIT_TABLE.
 
 Measured (fp64 against the exact integral, the GPU levels' twin, ~450 sphere pixels; courtyard
 and city held out): metal 0.45 / 0.6 median 4.2 / 4.6 % (split sum 11.0 / 10.3 %); on the GPU
@@ -50,12 +51,12 @@ import numpy as np
 from . import ggx
 
 # Rows: roughness (Blender's); columns: n·v at the bin centres (j + 0.5) / FIT_NV.
-FIT_ROUGHNESS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+FIT_ROUGHNESS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 FIT_NV = 8
 # Rows fitted downwards (tools/fit_glossy.py --low-rows), each cell kept close to the row above:
-# FIT_ROUGHNESS[1:FIT_LOW + 1] (0.3, the grazing-angle row of issue 27); the rows above them were
-# fitted upwards from an identity row at FIT_ROUGHNESS[FIT_LOW] (the shipped rows of issue 13).
-FIT_LOW = 1
+# FIT_ROUGHNESS[1:FIT_LOW + 1] (0.2 and 0.3, the grazing-angle rows of issue 27); the rows above
+# them were fitted upwards from an identity row at FIT_ROUGHNESS[FIT_LOW] (issue 13's rows).
+FIT_LOW = 2
 # The search grid of tools/fit_glossy.py (roughness offsets come from a 0.05 grid).
 FIT_T = tuple(np.round(np.arange(-0.2, 1.2001, 0.1), 3))
 FIT_W = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
@@ -64,11 +65,17 @@ IDENTITY = (0.0, 0.0, 0.0, 0.0, 0.5)
 
 # (Δ1, Δ2, t1, t2, w) per (FIT_ROUGHNESS row, n·v bin): tools/fit_glossy.py's output.
 FIT_TABLE = (  # fitted on forest, interior, studio, sunset; 96 frames per probe and cell
-    (  # roughness 0.2 (the split sum: below it GLOSSY reads one lookup, uses_fit)
+    (  # roughness 0.1 (the split sum: below it GLOSSY reads one lookup, uses_fit)
         (0.00, 0.00, 0.00, 0.00, 0.50), (0.00, 0.00, 0.00, 0.00, 0.50),
         (0.00, 0.00, 0.00, 0.00, 0.50), (0.00, 0.00, 0.00, 0.00, 0.50),
         (0.00, 0.00, 0.00, 0.00, 0.50), (0.00, 0.00, 0.00, 0.00, 0.50),
         (0.00, 0.00, 0.00, 0.00, 0.50), (0.00, 0.00, 0.00, 0.00, 0.50),
+    ),
+    (  # roughness 0.2 (issue 27: fitted downwards from the 0.3 row)
+        (0.05, -0.15, 0.20, 0.00, 0.20), (0.00, -0.15, 0.20, 0.00, 0.10),
+        (0.00, -0.10, 0.20, 0.00, 0.10), (0.05, -0.10, 0.20, 0.00, 0.10),
+        (-0.05, -0.05, 0.20, 0.00, 0.10), (0.05, -0.05, 0.20, 0.00, 0.10),
+        (0.00, -0.05, 0.00, 0.00, 0.40), (0.05, -0.05, 0.00, 0.00, 0.30),
     ),
     (  # roughness 0.3 (issue 27: fitted downwards from the 0.4 row)
         (0.20, -0.20, 0.50, 0.10, 0.20), (0.00, -0.20, 0.30, 0.00, 0.30),
@@ -211,7 +218,7 @@ def params(roughness, nv) -> np.ndarray:
 
 def uses_fit(roughness: float, textured: bool = False) -> bool:
     """Whether a GLOSSY surface reads the fitted model (GLOSSY_FIT): a roughness texture (any
-    roughness may come), or a roughness above FIT_ROUGHNESS[0] (0.2), where the table starts to
+    roughness may come), or a roughness above FIT_ROUGHNESS[0] (0.1), where the table starts to
     differ from the split sum (below it the model is the split sum at twice the cost)."""
     return bool(textured) or float(roughness) > FIT_ROUGHNESS[0]
 
