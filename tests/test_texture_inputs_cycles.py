@@ -247,7 +247,8 @@ def test_textured_glossy_sphere_matches_cycles(sphere_renders, name):
     print(f"TEXTURED {name}: ratio {ratio:.4f}, median {np.median(rel):.4f}, p90 {np.percentile(rel, 90):.4f}")
     # the issue's glossy bounds (ratio within 3 %, median <= 5 %), on 2 x 2 blocks at 128 spp:
     # measured ratio 0.9889 / 0.9935, median 4.1 % / 2.9 % (roughness / metallic); per pixel
-    # at 256 spp 4.6 % / 3.4 %. Untextured (the inputs' plain values): 41 % / 166 %.
+    # at 256 spp 4.6 % / 3.4 %. Untextured (the inputs' plain values): 41 % / 166 %. Since issue
+    # 27's 0.2 / 0.3 rows of the fitted lobe (core/ggx_fit.py) roughness measures 1.0100 / 3.4 %.
     assert abs(ratio - 1.0) <= 0.03
     assert np.median(rel) <= 0.05
 
