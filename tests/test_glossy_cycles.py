@@ -38,7 +38,8 @@ CASES = [
 # fitted on other probes than courtyard and city; the split sum gave 1.0233 / 11.7 % and
 # 0.9343 / 9.0 %: its n = v = r lobe cannot follow the stretched, off-specular lobe of a rough
 # surface seen at an angle); dielectric_0.15 0.9953 / 1.6 % (0.9972 / 1.6 % since issue 27: the
-# fit's 0.2 row), dielectric_0.5 0.9939 / 1.3 % (GLOSSY_FIT; split sum 0.9890 / 1.4 %); glossy_node_0.45 (a Glossy BSDF node, derived as
+# fit's 0.2 row), dielectric_0.5 0.9939 / 1.3 % (GLOSSY_FIT; split sum 0.9890 / 1.4 %);
+# glossy_node_0.45 (a Glossy BSDF node, derived as
 # GLOSSY's metal; it was shaded as a perfect mirror before) 1.0041 / 4.8 %.
 BOUNDS = {"metal_0.3": (0.03, 0.05), "metal_0.6": (0.03, 0.05), "metal_0.45": (0.03, 0.05),
           "glossy_node_0.45": (0.03, 0.05),
