@@ -15,8 +15,8 @@ ggx_level_count  error of the prefiltered radiance that the shader interpolates 
                  prefilter, same samples), for level sets of 3 to 17 levels (CPU only).
 glass_models     frame time of a glass sphere with two interfaces (back-face pass + exit
                  search) against the single interface and a mirror, at the bench size.
-glossy_fit       frame time of a rough metal sphere (roughness 0.6, and 0.3: issue 27's
-                 grazing-angle row) with the fitted two-lookup lobe (GLOSSY_FIT) against
+glossy_fit       frame time of a rough metal sphere (roughness 0.6, and 0.3 / 0.2: issue 27's
+                 grazing-angle rows) with the fitted two-lookup lobe (GLOSSY_FIT) against
                  the split sum and a mirror, and both's fp64 error against the exact GGX
                  integral on the Cycles test's rough metals and courtyard at 0.3.
 """
@@ -183,8 +183,8 @@ def glass_models(ctx):
 
 @case("glossy_fit")
 def glossy_fit(ctx):
-    """A rough metal sphere (roughness 0.6; and 0.3, the fit's grazing-angle row of issue 27,
-    rows ``*_0.3``) with the fitted two-lookup lobe (GLOSSY_FIT, core/ggx_fit.py) against the
+    """A rough metal sphere (roughness 0.6; and 0.3 / 0.2, the fit's grazing-angle rows of issue
+    27, rows ``*_0.3`` / ``*_0.2``) with the fitted two-lookup lobe (GLOSSY_FIT, core/ggx_fit.py) against the
     split sum's one lookup (the fit switched off for the split_sum rows) and a mirror: full frame
     wall ms, medians of ``--repeat`` rounds that run every row once, the ratios; and the specular
     layer's fp64 error against the exact GGX integral on the GLOSSY Cycles test's rough metals
@@ -197,6 +197,7 @@ def glossy_fit(ctx):
 
     metal = MaterialData("GLOSSY", (0.9, 0.9, 0.9), 1.5, roughness=0.6, metallic=1.0)
     metal3 = MaterialData("GLOSSY", (0.9, 0.9, 0.9), 1.5, roughness=0.3, metallic=1.0)
+    metal2 = MaterialData("GLOSSY", (0.9, 0.9, 0.9), 1.5, roughness=0.2, metallic=1.0)
 
     @contextlib.contextmanager
     def split_sum(name):
@@ -209,9 +210,9 @@ def glossy_fit(ctx):
             materials.glossy_fit = real
 
     ms = _sphere_times(ctx, {"fit": metal, "split_sum": metal, "fit_0.3": metal3, "split_sum_0.3": metal3,
-                             "mirror": MaterialData("MIRROR")}, split_sum)
-    rows = {k: dict(ms=round(v, 1), over_split_sum=round(v / ms["split_sum_0.3" if k.endswith("_0.3") else "split_sum"], 2))
-            for k, v in ms.items()}
+                             "fit_0.2": metal2, "split_sum_0.2": metal2, "mirror": MaterialData("MIRROR")}, split_sum)
+    base = lambda k: "split_sum" + k[k.index("_0."):] if "_0." in k else "split_sum"  # noqa: E731
+    rows = {k: dict(ms=round(v, 1), over_split_sum=round(v / ms[base(k)], 2)) for k, v in ms.items()}
     cases = [c for c in GLOSSY_CASES
              if c[0] in (("metal_0.6",) if ctx.quick else ("metal_0.3", "metal_0.3_courtyard", "metal_0.45", "metal_0.6"))]
     for c in cases:
