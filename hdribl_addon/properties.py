@@ -32,6 +32,7 @@ from bpy.props import (
 
 from .core import gtao, post_settings, probe_lights
 from .core import shadows as core_shadows
+from .core import ssr as core_ssr
 
 
 def _tag_redraw(self, context):
@@ -62,6 +63,11 @@ AA_MODES = (
     ("NONE", "None", "One sample at each pixel centre: stair-stepped edges"),
     ("SUPERSAMPLE", "Supersampling", "Draw the scene at k x k the resolution (k x k = the largest square not above Samples) and average each k x k block in scene-linear HDR"),
     ("JITTER", "Jittered Accumulation", "Draw the scene once per sample, each moved by a sub-pixel offset, and average them in HDR; the viewport adds one sample per redraw while the view stands still"),
+)
+SSR_QUALITIES = (
+    ("LOW", "Low", "One ray per pixel along the mirror direction, faded out with roughness"),
+    ("MEDIUM", "Medium", "Four rays spread over the glossy lobe of rough surfaces"),
+    ("HIGH", "High", "Eight rays spread over the glossy lobe of rough surfaces"),
 )
 AO_RESOLUTIONS = (
     ("FULL", "Full", "At the frame's size (four times the cost of half)"),
@@ -337,6 +343,64 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
         update=_tag_redraw,
     )
     # --- end of ambient occlusion ---------------------------------------------------------------
+    # --- screen-space reflections and refraction (issue 28, core/ssr.py; README: Reflections)
+    # Defaults from the speed-against-error curves (docs/measurements.md, "Screen-space reflections")
+    use_ssr_reflections: BoolProperty(
+        name="Screen-Space Reflections",
+        description="Mirror, glossy and porcelain surfaces reflect the objects on screen (traced through the depth buffer); where a ray leaves the screen or hits nothing they reflect the probe. Viewport and final render alike",
+        default=True,
+        update=_tag_redraw,
+    )
+    use_ssr_refraction: BoolProperty(
+        name="Screen-Space Refraction",
+        description="Glass shows the objects behind it along its refracted rays, the probe where a ray leaves the screen",
+        default=True,
+        update=_tag_redraw,
+    )
+    ssr_quality: EnumProperty(
+        name="Quality",
+        description="Rays per pixel on rough surfaces",
+        items=SSR_QUALITIES,
+        default="MEDIUM",
+        update=_tag_redraw,
+    )
+    ssr_steps: IntProperty(
+        name="Ray Steps",
+        description="Depth samples along each ray on screen; more find thinner objects and cost more",
+        default=core_ssr.DEFAULT_STEPS,
+        min=1,
+        max=256,
+        soft_max=96,
+        update=_tag_redraw,
+    )
+    ssr_thickness: FloatProperty(
+        name="Thickness",
+        description="How deep each surface is assumed to be behind what the camera sees: a ray that passes further behind it goes on",
+        default=core_ssr.DEFAULT_THICKNESS,
+        min=0.0,
+        soft_max=5.0,
+        subtype="DISTANCE",
+        unit="LENGTH",
+        update=_tag_redraw,
+    )
+    ssr_max_distance: FloatProperty(
+        name="Max Distance",
+        description="How far along a ray objects are searched",
+        default=core_ssr.DEFAULT_MAX_DISTANCE,
+        min=0.0,
+        soft_max=1000.0,
+        subtype="DISTANCE",
+        unit="LENGTH",
+        update=_tag_redraw,
+    )
+    ssr_max_roughness: FloatProperty(
+        name="Max Roughness",
+        description="Surfaces rougher than this reflect only the probe (the screen's reflections fade out from half of it)",
+        default=core_ssr.SSRSettings().max_roughness,
+        min=0.0,
+        max=1.0,
+        update=_tag_redraw,
+    )
 
 
 _PROPERTY = {"FLOAT": FloatProperty, "INT": IntProperty, "BOOL": BoolProperty, "ENUM": EnumProperty,

@@ -8,6 +8,7 @@ import bpy
 
 from ..core.antialias import AASettings
 from ..core.gtao import AOSettings
+from ..core.ssr import QUALITY_RAYS, SSRSettings
 from ..core.post_settings import PostSettings
 from ..core.shadows import ShadowSettings
 
@@ -56,3 +57,15 @@ def ao_settings(scene) -> AOSettings | None:
     return AOSettings(distance=ao_distance(scene), slices=int(s.ao_slices), steps=int(s.ao_steps),
                       bent_normal=bool(s.ao_bent_normal), multibounce=bool(s.ao_multibounce),
                       resolution=AO_RESOLUTIONS[s.ao_resolution])
+
+
+def ssr_settings(scene) -> SSRSettings | None:
+    """``scene.hdribl`` screen-space reflections / refraction as core/ssr.py SSRSettings; None
+    when both are off."""
+    s = scene.hdribl
+    if not (s.use_ssr_reflections or s.use_ssr_refraction):
+        return None
+    return SSRSettings(reflections=bool(s.use_ssr_reflections), refraction=bool(s.use_ssr_refraction),
+                       steps=int(s.ssr_steps), thickness=float(s.ssr_thickness),
+                       max_distance=float(s.ssr_max_distance), lobe_rays=QUALITY_RAYS[s.ssr_quality],
+                       max_roughness=float(s.ssr_max_roughness))

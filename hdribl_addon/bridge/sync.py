@@ -16,7 +16,7 @@ from .lights import is_supported_lamp, sun_light
 from .materials import HOLDOUT, material_data, material_note
 from .meshes import curves_arrays, mesh_arrays, mesh_requests, pointcloud_arrays
 from .probe import probe_request, scene_warnings
-from .settings import aa_settings, ao_settings, post_settings, shadow_settings
+from .settings import aa_settings, ao_settings, post_settings, shadow_settings, ssr_settings
 
 # objects drawn through their evaluated mesh (Object.to_mesh)
 MESH_LIKE = {"MESH", "CURVE", "SURFACE", "META", "FONT"}
@@ -221,4 +221,4 @@ class SceneBridge:
                          meshes=meshes, instances=instances, time=time, dt=dt,
                          transparent_background=bool(scene.render.film_transparent),
                          aa=aa_settings(scene), lights=self.lights, shadows=shadow_settings(scene),
-                         ao=ao_settings(scene))
+                         ao=ao_settings(scene), ssr=ssr_settings(scene))

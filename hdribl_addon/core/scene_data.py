@@ -255,6 +255,8 @@ class FrameData:
     shadows: ShadowSettings = ShadowSettings()
     # --- ambient occlusion of the probe's light (issue 26): core/gtao.py AOSettings; None: off
     ao: object = None
+    # --- screen-space reflections and refraction (issue 28): core/ssr.py SSRSettings; None: off
+    ssr: object = None
 
 
 def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:

@@ -31,6 +31,7 @@ from . import ao as ao_gpu
 from . import probe_gpu
 from . import shader_lib as sl
 from . import shadows
+from . import ssr as ssr_gpu
 from .meshes import OBJECT_BLOCK
 
 
@@ -86,7 +87,7 @@ def push_values(material: MaterialData, spec: sl.ShaderSpec, common: dict) -> di
 
 
 def draw_samplers(material: MaterialData, spec: sl.ShaderSpec, probe: dict, back: dict, images: dict,
-                  shadow: dict | None = None, ao: dict | None = None) -> dict:
+                  shadow: dict | None = None, ao: dict | None = None, ssr: dict | None = None) -> dict:
     """The textures of one draw by sampler name: the probe's (``probe``: GPUProbe.samplers by
     whether the shader reads the irradiance, and "glossy"), the back-face pass's (``back``) for
     two-interface glass, and the images of the material's node graph (``images`` by
@@ -101,6 +102,8 @@ def draw_samplers(material: MaterialData, spec: sl.ShaderSpec, probe: dict, back
         textures = {**textures, **shadow}
     if ao and "ao_tex" in declared:  # the AO pass's texture (gpu/ao.py)
         textures = {**textures, **ao}
+    if ssr and "ssr_color" in declared:  # the screen's colour and depth (gpu/ssr.py)
+        textures = {**textures, **ssr}
     return {**textures, **{f"img{k}": images[t.key] for k, t in enumerate(material.images()) if f"img{k}" in declared}}
 
 
@@ -162,7 +165,7 @@ def material_block(material: MaterialData) -> np.ndarray | None:
 
 
 def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: tuple = (),
-              ao_defines: tuple = ()) -> sl.ShaderSpec:
+              ao_defines: tuple = (), ssr_defines: tuple = ()) -> sl.ShaderSpec:
     """Shader variant for one BRDF: only the code a material needs is compiled (the diffuse
     BRDFs add the probe's irradiance, see NEEDS_IRRADIANCE), and it declares exactly
     the push constants that its code reads (shaders/material/brdf.glsl, mesh_frag.glsl): a
@@ -182,7 +185,9 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
     lights, the atlas's sampler. ``ao_defines`` (gpu/ao.py mesh_defines; () for AO off): a
     receiving BRDF (gpu/ao.py RECEIVERS) adds them and the AO texture's sampler
     (shaders/material/ao.glsl). A shadow catcher (MaterialData.shadow_catcher) compiles
-    SHADOW_CATCHER. () and an ordinary material compile what they did before."""
+    SHADOW_CATCHER. ``ssr_defines`` (gpu/ssr.py mesh_defines): the material's screen-space
+    reflection or refraction variant (ssr.glsl, its samplers and SSRBlock). () and an ordinary
+    material compile what they did before."""
     irr = material.brdf in NEEDS_IRRADIANCE
     glossy = bool(glossy_roughness(material))
     holdout = material.brdf == "HOLDOUT"
@@ -216,6 +221,11 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
     if prog is not None:
         samplers += tuple((_next_slot(samplers) + k, "FLOAT_2D", f"img{k}") for k in range(prog.images))
         defines += [(f"GRAPH_{n.upper()}", 1) for n in prog.outputs]
+    ssr = None
+    if ssr_defines and _next_slot(samplers) + len(ssr_gpu.SSR_SAMPLER_NAMES) <= shadows.SHADOW_SAMPLERS[0][0]:
+        ssr = ssr_gpu.spec_parts(_next_slot(samplers))  # screen-space rays (issue 28), below the shadow map's slot
+        samplers += ssr["samplers"]
+        defines += list(ssr_defines)
     ao = bool(ao_defines) and ao_gpu.receives_ao(material)
     if ao:  # ambient occlusion (issue 26): the AO texture and its depth row (shaders/material/ao.glsl)
         samplers += ao_gpu.AO_SAMPLERS
@@ -259,7 +269,7 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())
         + (("ggx.glsl",) if glossy else ()) + (("ggx_fit.glsl",) if fit else ())
         + ("material_params.glsl", "surface_inputs.glsl") + graph_sources
-        + (("ao_common.glsl",) if ao else ()) + ("ao.glsl", "brdf.glsl")
+        + (("ao_common.glsl",) if ao else ()) + ("ao.glsl",) + ((ssr["source"],) if ssr else ()) + ("brdf.glsl",)
         + (("glass_two.glsl",) if two else ()) + (("shadow.glsl",) if lit else ()) + ("mesh_frag.glsl",),
         vertex=("mesh_vert.glsl",),
         vertex_in=vertex_in,
@@ -268,9 +278,9 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         push=push,
         defines=tuple(defines) + (probe_gpu.GLOSSY_DEFINES if glossy else ()) + tuple(probe_defines),
         typedef=OBJECT_BLOCK + (MATERIAL_BLOCK % (prog.const_rows if prog is not None else 1) if block else "")
-        + (shadows.LIGHT_BLOCK if lit else ""),
+        + (shadows.LIGHT_BLOCK if lit else "") + (ssr["typedef"] if ssr else ""),
         uniform_bufs=((0, "ObjectBlock", "obj"),) + (((1, "MaterialBlock", "mblock"),) if block else ())
-        + ((shadows.LIGHT_UBO,) if lit else ()),
+        + ((shadows.LIGHT_UBO,) if lit else ()) + ((ssr["ubo"],) if ssr else ()),
     )
 
 

@@ -45,6 +45,7 @@ from . import shader_lib as sl
 from .scene_aa import accumulation_key  # noqa: F401  (the engine reads it from here)
 from .meshes import MeshBatches, gl_matrix, normal_matrix
 from . import shadows as gpu_shadows
+from . import ssr as ssr_gpu
 from ..core import shadows as core_shadows
 from .passes import PassClock
 from .post import PostChain
@@ -172,6 +173,7 @@ class Pipeline:
         self.shadows = gpu_shadows.ShadowPass()  # the shadow atlas and the LightBlock
         self.frame_lights = gpu_shadows.FrameLights()  # the last frame's lights (gpu/shadows.py)
         self.ao = ao_gpu.AOPass()  # ambient occlusion's targets (issue 26)
+        self.ssr = ssr_gpu.SSRPass()  # screen-space reflections and refraction's copies (issue 28)
         _LIVE_PIPELINES.add(self)
 
     def release(self) -> None:
@@ -191,6 +193,7 @@ class Pipeline:
         self.shadows.release()
         self.frame_lights = gpu_shadows.FrameLights()
         self.ao.release()
+        self.ssr.release()
         self.probes.clear()
 
     # --- resources ------------------------------------------------------------------------
@@ -382,40 +385,82 @@ class Pipeline:
         # whether this pass's background read the mip chain (stats['aa']['background_filtered'])
         self.background_filtered = mats.reads_footprint(bg_spec.defines)
         background = {"ray_basis": basis, "bg_alpha": 0.0 if frame.transparent_background else 1.0}
-        bg, *shaders = [sl.shader(spec) for spec in [bg_spec] + specs]  # compiled once per process
-        images = self._image_textures(draws)
-        material_ubos = self._material_blocks(draws)
+        bg = sl.shader(bg_spec)  # compiled once per process
         back = self._back_face_pass(draws, blocks, vp, cam_pos, w, h)
-
+        common = {"viewproj": vp, "cam_pos": cam_pos, "back_rect": self.back_rect,
+                  "ao_depth": [float(x) for x in -np.asarray(cam.view, np.float64)[2]]}  # world -> view depth
+        inputs = (blocks, samplers, back, self._image_textures(draws), self._material_blocks(draws), ao_samplers, common)
+        plan = self.ssr.plan(frame, draws)  # screen-space rays (gpu/ssr.py): None draws as before
+        opaque = list(range(len(draws))) if plan is None else plan.opaque
         with fb.bind():  # no colour clear: the meshes and the background write every pixel
             fb.clear(depth=1.0)
             gpu.state.viewport_set(0, 0, w, h)
-            gpu.state.depth_test_set("LESS_EQUAL")
-            gpu.state.depth_mask_set(True)
             self.culled_draws = 0
-            if self.depth_prepass:
-                self._depth_prepass(draws, blocks, vp)
-            common = {"viewproj": vp, "cam_pos": cam_pos, "back_rect": self.back_rect,
-                      "ao_depth": [float(x) for x in -np.asarray(cam.view, np.float64)[2]]}  # world -> view depth
-            for (inst, batch, mat, cull), spec, sh in zip(draws, specs, shaders):
-                gpu.state.face_culling_set(cull or "NONE")
-                self.culled_draws += cull is not None
-                sh.bind()
-                own = instancing.bind_object(sh, inst, blocks)
-                if any(name == "mblock" for _slot, _typ, name in spec.uniform_bufs):
-                    sh.uniform_block("mblock", material_ubos[mat])
-                if any(name == "lblock" for _slot, _typ, name in spec.uniform_bufs):
-                    sh.uniform_block("lblock", lights.block)
-                # the variant's samplers, then exactly the push constants it declares (and reads)
-                sl.bind_inputs(sh, {**mats.draw_samplers(mat, spec, samplers, back, images, lights.samplers, ao_samplers), **own},
-                               mats.push_values(mat, spec, common))
-                instancing.draw(batch, sh, inst)
-            gpu.state.face_culling_set("NONE")
-            gpu.state.depth_test_set("NONE")
-            gpu.state.depth_mask_set(False)
+            self._draw_meshes([(draws[i], specs[i]) for i in opaque], inputs, vp)
         bg_textures = {name: samplers[False][name] for _slot, _typ, name in bg_spec.samplers}
         sl.draw_fullscreen(bg, fb, w, h, lambda s: sl.bind_inputs(s, bg_textures, background),
                            depth_test="LESS_EQUAL")
+        if plan is not None:  # glass reading the opaque scene, then the reflections (gpu/ssr.py)
+            self._ssr_phases(frame, plan, draws, inputs, probe_defines, ao_defines, fb, vp, w, h)
+
+    def _draw_meshes(self, pairs: list, inputs: tuple, vp, prepass: bool = True, depth_write: bool = True,
+                     ssr=None) -> None:
+        """Into the bound scene framebuffer: the depth pre-pass of ``pairs`` ((draw, spec)), then
+        each shaded with its variant; ``ssr``: (SSRBlock, its textures) of SSR variants."""
+        import gpu
+
+        blocks, samplers, back, images, material_ubos, ao_samplers, common = inputs
+        lights = self.frame_lights
+        gpu.state.depth_test_set("LESS_EQUAL")
+        gpu.state.depth_mask_set(True)
+        if self.depth_prepass and prepass:
+            self._depth_prepass([d for d, _spec in pairs], blocks, vp)
+        gpu.state.depth_mask_set(depth_write)
+        for (inst, batch, mat, cull), spec in pairs:
+            sh = sl.shader(spec)  # compiled once per process
+            gpu.state.face_culling_set(cull or "NONE")
+            self.culled_draws += cull is not None
+            sh.bind()
+            own = instancing.bind_object(sh, inst, blocks)
+            ubos = {name for _slot, _typ, name in spec.uniform_bufs}
+            if "mblock" in ubos:
+                sh.uniform_block("mblock", material_ubos[mat])
+            if "lblock" in ubos:
+                sh.uniform_block("lblock", lights.block)
+            if "sblock" in ubos:
+                sh.uniform_block("sblock", ssr[0])
+            # the variant's samplers, then exactly the push constants it declares (and reads)
+            sl.bind_inputs(sh, {**mats.draw_samplers(mat, spec, samplers, back, images, lights.samplers, ao_samplers,
+                                                     ssr[1] if ssr else None), **own},
+                           mats.push_values(mat, spec, common))
+            instancing.draw(batch, sh, inst)
+        gpu.state.face_culling_set("NONE")
+        gpu.state.depth_test_set("NONE")
+        gpu.state.depth_mask_set(False)
+
+    def _ssr_phases(self, frame, plan, draws, inputs, probe_defines, ao_defines, fb, vp, w: int, h: int) -> None:
+        """After the opaque draws and the background (gpu/ssr.py module docstring): copy, the
+        refracting glass, copy again, the reflecting draws' SSR variants."""
+        import gpu
+
+        ubo = self.ssr.block(frame, w, h)
+
+        def variants(idx):
+            return [(draws[i], instancing.variant(mats.mesh_spec(
+                draws[i][2], probe_defines, self.frame_lights.defines, ao_defines,
+                ssr_gpu.mesh_defines(draws[i][2], frame.ssr)), draws[i][0])) for i in idx]
+
+        textures = self.ssr.copy(self, frame, fb, w, h)
+        for idx, last in ((plan.glass, False), (plan.reflect, True)):
+            if not idx:
+                continue
+            if last and plan.glass:  # the reflections see the glass
+                textures = self.ssr.copy(self, frame, fb, w, h)
+            with fb.bind():
+                gpu.state.viewport_set(0, 0, w, h)
+                self._draw_meshes(variants(idx), inputs, vp, prepass=not last, depth_write=not last,
+                                  ssr=(ubo, textures))
+            self.ssr.redraws += len(idx)
 
     @staticmethod
     def _depth_prepass(draws: list, blocks: dict, vp) -> None:

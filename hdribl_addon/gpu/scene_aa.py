@@ -32,7 +32,8 @@ def accumulation_key(frame: FrameData, aa, probe_token=None) -> tuple:
     meshes = tuple(sorted((k, m.version) for k, m in frame.meshes.items()))
     return (np.asarray(cam.view, np.float64).tobytes(), np.asarray(cam.projection, np.float64).tobytes(),
             int(cam.width), int(cam.height), frame.probe, probe_token, insts, meshes,
-            bool(frame.transparent_background), aa, tuple(frame.lights), frame.shadows, frame.ao)
+            bool(frame.transparent_background), aa, tuple(frame.lights), frame.shadows, frame.ao,
+            getattr(frame, "ssr", None))
 
 
 def scene_aa(pipe, frame, draws, blocks, probe_defines, samplers, w: int, h: int, progressive: bool,

@@ -415,6 +415,23 @@ class RENDER_PT_hdribl_ao(HDRIBLPanel, bpy.types.Panel):
         _props(layout, s, ("ao_slices", "ao_steps", "ao_resolution", "ao_bent_normal", "ao_multibounce"))
 
 
+class RENDER_PT_hdribl_ssr(HDRIBLPanel, bpy.types.Panel):
+    """Screen-space reflections and refraction (scene.hdribl use_ssr_*, ssr_*; core/ssr.py)."""
+
+    bl_label = "Screen-Space Rays"
+    bl_context = "render"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.hdribl
+        _props(layout, s, ("use_ssr_reflections", "use_ssr_refraction"))
+        col = layout.column()
+        col.active = s.use_ssr_reflections or s.use_ssr_refraction
+        _props(col, s, ("ssr_quality", "ssr_steps", "ssr_thickness", "ssr_max_distance", "ssr_max_roughness"))
+
+
 class OBJECT_PT_hdribl_visibility(HDRIBLPanel, bpy.types.Panel):
     """Object > Visibility as HDR IBL reads it, as Cycles does (bridge/sync.py camera_visibility,
     shadow_catcher): seen by the camera, holdout, shadow catcher."""
@@ -474,7 +491,8 @@ classes = (WORLD_PT_hdribl_probe, WORLD_PT_hdribl_probe_info, WORLD_PT_hdribl_pr
            VIEW3D_PT_hdribl, RENDER_PT_hdribl_exposure, RENDER_PT_hdribl_unmodelled,
            RENDER_PT_hdribl_bloom, RENDER_PT_hdribl_streaks, RENDER_PT_hdribl_flare, RENDER_PT_hdribl_afterimage,
            RENDER_PT_hdribl_white_balance, RENDER_PT_hdribl_blue_shift, RENDER_PT_hdribl_vignette,
-           RENDER_PT_hdribl_antialiasing, RENDER_PT_hdribl_shadows, RENDER_PT_hdribl_ao, RENDER_PT_hdribl_performance,
+           RENDER_PT_hdribl_antialiasing, RENDER_PT_hdribl_shadows, RENDER_PT_hdribl_ao, RENDER_PT_hdribl_ssr,
+           RENDER_PT_hdribl_performance,
            OBJECT_PT_hdribl_visibility, MATERIAL_PT_hdribl)
 
 

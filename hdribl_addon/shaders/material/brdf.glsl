@@ -16,6 +16,18 @@
  * ao_specular(n.v, roughness) inside its own product (so a factor of exactly 1 leaves every
  * value as it is); both are the identity without AO. */
 
+/* Screen-space reflections and refraction (issue 28; ssr.glsl, before this file in an SSR
+ * variant): SCREEN_REFLECT(v, n, roughness, probe value) wraps each probe reflection (with its AO
+ * factor: a ray that hits the screen sees the occluder itself), SCREEN_REFRACT(x, d, roughness,
+ * probe value) glass's transmitted lookups; without SSR both are the probe value, so the code is
+ * the same as before, token for token. */
+#ifndef SCREEN_REFLECT
+#define SCREEN_REFLECT(v, n, rough, fallback) (fallback)
+#endif
+#ifndef SCREEN_REFRACT
+#define SCREEN_REFRACT(x, d, rough, fallback) (fallback)
+#endif
+
 #if defined(BRDF_GLASS) || defined(BRDF_PORCELAIN)
 /* Schlick, "An Inexpensive BRDF Model for Physically-based Rendering", CGF 13(3) 1994,
  * eq. 24: F = F0 + (1 - F0)(1 - c)^5, F0 = ((n1 - n2) / (n1 + n2))^2. Inside the denser
@@ -91,7 +103,7 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
   float cos_i = clamp(-dot(n, v), 0.0, 1.0);
 #if defined(BRDF_MIRROR)
   /* Perfect mirror: the probe in the reflection direction r = v - 2 (n.v) n, tinted. */
-  return albedo * (probe_radiance(reflect(v, n)) * ao_specular(cos_i, 0.0)); /* AO: ao.glsl */
+  return albedo * SCREEN_REFLECT(v, n, 0.0, probe_radiance(reflect(v, n)) * ao_specular(cos_i, 0.0)); /* AO: ao.glsl */
 #elif defined(BRDF_GLASS)
   /* Report sec. 2.2: refraction and reflection both looked up in the probe and mixed by
    * Fresnel's term, L = F L(r) + (1 - F) color L(t). Single interface: t = refract(v, n,
@@ -113,7 +125,7 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
   }
   float f = fresnel_term(cos_i, n1, n2);
   vec3 t = refract(v, n, eta);
-  return f * lr + (1.0 - f) * albedo * glass_radiance(t, true);
+  return f * lr + (1.0 - f) * albedo * SCREEN_REFRACT(world_pos, t, MAT_TRANSMISSION_ROUGHNESS, glass_radiance(t, true));
 #endif
 #elif defined(BRDF_GLOSSY)
   /* Split-sum GGX (Karis 2013; ggx.glsl, core/ggx.py): a specular layer of roughness
@@ -132,9 +144,9 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
   vec3 base = (1.0 - metal) * (1.0 - spec_d) * albedo * ao_irradiance(n, albedo) * (1.0 / M_PI);
 #ifdef GLOSSY_FIT
   /* rough surfaces: the fitted two-lookup lobe (ggx_fit.glsl, core/ggx_fit.py) */
-  return spec * (glossy_fit_radiance(v, n, rough) * ao_specular(cos_i, rough)) + base;
+  return spec * SCREEN_REFLECT(v, n, rough, glossy_fit_radiance(v, n, rough) * ao_specular(cos_i, rough)) + base;
 #else
-  return spec * (ggx_prefiltered(reflect(v, n), rough) * ao_specular(cos_i, rough)) + base;
+  return spec * SCREEN_REFLECT(v, n, rough, ggx_prefiltered(reflect(v, n), rough) * ao_specular(cos_i, rough)) + base;
 #endif
 #elif defined(BRDF_DIFFUSE)
   /* Lambert: albedo E(n) / pi; the report indexes its irradiance (diffuse convolution) map
@@ -146,7 +158,7 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
    * so that no more energy leaves than arrives (core/brdf.py porcelain). */
   float f = fresnel_term(cos_i, 1.0, MAT_IOR);
   vec3 base = albedo * ao_irradiance(n, albedo) * (1.0 / M_PI);
-  return (1.0 - f) * base + f * (probe_radiance(reflect(v, n)) * ao_specular(cos_i, 0.0));
+  return (1.0 - f) * base + f * SCREEN_REFLECT(v, n, 0.0, probe_radiance(reflect(v, n)) * ao_specular(cos_i, 0.0));
 #else
   return vec3(0.0);
 #endif

@@ -49,6 +49,8 @@ bool glass_back_at(vec2 uv, vec3 x, out vec3 pos, out vec3 nor)
  * Wyman's d_V = |B(this pixel) - p| (core/glass.py); false when this pixel shows no back face
  * (an open mesh), so the caller falls back to the single interface. The clip position of
  * p + d t is cp + d ct, linear in d. */
+vec3 glass_exit_point = vec3(0.0); /* where glass_exit left the mesh (SCREEN_REFRACT's ray start) */
+
 bool glass_exit(vec3 p, vec3 t, out vec3 m)
 {
   vec3 b;
@@ -57,6 +59,7 @@ bool glass_exit(vec3 p, vec3 t, out vec3 m)
     return false;
   }
   float d = length(b - p);
+  glass_exit_point = b;
   vec4 cp = viewproj * vec4(p, 1.0);
   vec4 ct = viewproj * vec4(t, 0.0);
   for (int i = 0; i < GLASS_EXIT_STEPS; i++) {
@@ -67,6 +70,7 @@ bool glass_exit(vec3 p, vec3 t, out vec3 m)
     }
     d = length(bi - p);
     m = mi;
+    glass_exit_point = bi;
   }
   return true;
 }
@@ -107,6 +111,11 @@ vec3 glass_two_interface(vec3 v, vec3 n, bool inside, vec3 albedo)
   vec3 d2 = through ? refract(r2, m2, ior) : d1;
   vec3 d3 = through ? reflect(r2, m2) : d1;
   vec3 l2 = (1.0 - f2) * glass_radiance(d2, true) + f2 * glass_radiance(d3, true);
-  vec3 inner = (through ? 1.0 - f2 : 1.0) * glass_radiance(d1, true) + f2 * l2;
+  /* the ray that leaves (d1) reads the opaque scene behind, from the exit point (or from this
+   * surface without an exit) (ssr.glsl SCREEN_REFRACT; the probe without SSR); an internally
+   * reflected d1 stays inside the glass: the probe only (a roughness past every fade) */
+  vec3 l1 = SCREEN_REFRACT(exits ? glass_exit_point : world_pos, d1,
+                           (exits && !through) ? 1e3 : MAT_TRANSMISSION_ROUGHNESS, glass_radiance(d1, true));
+  vec3 inner = (through ? 1.0 - f2 : 1.0) * l1 + f2 * l2;
   return f1 * lr + (1.0 - f1) * albedo * inner;
 }
