@@ -172,7 +172,7 @@ def glossy_floor(w: int = 128, h: int = 96, hdri: str = "forest.exr", roughness:
     _quad(scene, "Floor", [(-6, -6, FLOOR_Z), (6, -6, FLOOR_Z), (6, 8, FLOOR_Z), (-6, 8, FLOOR_Z)],
           _material("ssr_floor", "METAL", (0.9, 0.9, 0.9), roughness))
     scene.camera.location = (0.0, -4.0, 0.6)
-    scene.camera.rotation_euler = (np.pi / 2 - 0.35, 0.0, 0.0)
+    scene.camera.rotation_euler = (np.pi / 2 - 0.2, 0.0, 0.0)
     o, d = camera_rays(scene, w, h)
     with np.errstate(divide="ignore", invalid="ignore"):
         tf = (FLOOR_Z - o[2]) / d[..., 2]

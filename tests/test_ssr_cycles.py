@@ -65,3 +65,48 @@ def test_glossy_floor(addon):
     b = m["reflected_box"]
     print(f"floor box pixels {b.sum()}: off {_median(off, ref, b):.4f} on {_median(on, ref, b):.4f}; "
           f"rest off {_median(off, ref, m['floor_rest']):.4f} on {_median(on, ref, m['floor_rest']):.4f}")
+
+
+def test_nothing_to_reflect_is_unchanged(addon):
+    """A mirror sphere alone: every ray misses, so SSR on draws the probe's reflection as off
+    does (the SSR variant adds 0 x the ray's difference)."""
+    scene = ss.lone_mirror(96, 96)
+    off = _hdribl(scene, False, False)
+    on = _hdribl(scene)
+    rel = np.abs(on - off) / np.maximum(np.abs(off), 1e-6)
+    print(f"lone mirror: max relative difference {rel.max():.3e}, pixels differing {(on != off).any(-1).sum()}")
+    assert rel.max() <= 1e-6
+
+
+AA_SLACK = 0.05  # measured (64 x 64, 38 pixels): one sample 0.72, supersampled 0.47, jittered 0.45
+
+
+@pytest.fixture(scope="module")
+def small_box(addon):
+    scene, m = ss.mirror_box(64, 64)
+    ref = cr.render_cycles_reference(scene, SAMPLES, 64, 64).astype(np.float64)
+    return scene, m, ref, _hdribl(scene)
+
+
+@pytest.mark.parametrize("mode", ["SUPERSAMPLE", "JITTER"])
+def test_aa_paths(small_box, mode):
+    """Supersampling (the pass at k x the size) and jittered passes trace at their own size and
+    projection: the reflected box is there, as close to Cycles as with one sample."""
+    from hdribl_addon import frames
+
+    scene, m, ref, plain = small_box
+    r, s = scene.render, scene.hdribl
+    r.engine = "HDRIBL"
+    s.aa_mode, s.aa_samples = mode, 4
+    frames.capture_images(True)
+    try:
+        bpy.ops.render.render(scene=scene.name)
+    finally:
+        r.engine = "CYCLES"
+        s.aa_mode = "NONE"
+    img = np.asarray(frames.of_scene(scene).last.hdr, np.float64)
+    box = m["reflected_box"]
+    assert np.isfinite(img).all()
+    e_aa, e_one = _median(img, ref, box), _median(plain, ref, box)
+    print(f"{mode}: reflected box {box.sum()} px, median error {e_aa:.4f} (one sample {e_one:.4f})")
+    assert e_aa < e_one + AA_SLACK
