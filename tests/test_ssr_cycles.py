@@ -1,4 +1,17 @@
-"""Screen-space reflections and refraction (issue 28) against Cycles in the same process."""
+"""Screen-space reflections and refraction (issue 28) against Cycles in the same process.
+
+Each scene (scenes/ssr_scenes.py) comes with an fp64 mask of the pixels that show the effect,
+from its geometry: the mirror sphere's pixels whose reflected ray meets the red box, the glass
+sphere's pixels whose refracted ray (both interfaces) meets the wall, the metal floor's pixels
+whose mirror ray meets the box. The error is the per-pixel relative error (RGB L1) against
+Cycles at 64 spp, its median over the mask; with SSR off those pixels show the probe.
+Measured (Blender 5.0.1, llvmpipe), SSR off -> on:
+    mirror beside box  146 px at 128 x 128   0.953 -> 0.304 (rest of the sphere 0.0030 -> 0.0030)
+    glass before wall  3488 px               0.799 -> 0.0715
+    metal floor r 0.2  856 px at 128 x 96    1.421 -> 0.262 (rest of the floor 0.127 -> 0.127)
+What is left on the mirror is what the screen cannot show: the box's face towards the sphere
+is seen edge-on by the camera (Cycles reflects it; SSR reads the front face beside it).
+"""
 from __future__ import annotations
 
 import os
@@ -44,6 +57,13 @@ def test_mirror_beside_box(addon):
     print(f"reflected box median error: off {_median(off, ref, box):.4f} on {_median(on, ref, box):.4f}")
     print(f"rest of sphere: off {_median(off, ref, rest):.4f} on {_median(on, ref, rest):.4f}")
     print(f"box itself: {_median(on, ref, m['box']):.4f}")
+    assert box.sum() > 100
+    assert _median(on, ref, box) < MIRROR_BOUND
+    # the rest of the sphere reflects the probe as before (no hit: bit for bit the probe's)
+    assert _median(on, ref, rest) <= _median(off, ref, rest) + 1e-4
+
+
+MIRROR_BOUND = 0.45  # measured 0.304 (off: 0.953); 1.5 x, the remainder being the box's hidden face
 
 
 def test_glass_before_wall(addon):
@@ -54,6 +74,11 @@ def test_glass_before_wall(addon):
     _dump("glass_wall", ref=ref, off=off, on=on, **m)
     g = m["glass"]
     print(f"glass pixels {g.sum()}: off {_median(off, ref, g):.4f} on {_median(on, ref, g):.4f}")
+    assert g.sum() > 2000
+    assert _median(on, ref, g) < GLASS_BOUND
+
+
+GLASS_BOUND = 0.2  # measured 0.0715 (off: 0.799); ~3 x
 
 
 def test_glossy_floor(addon):
@@ -65,6 +90,12 @@ def test_glossy_floor(addon):
     b = m["reflected_box"]
     print(f"floor box pixels {b.sum()}: off {_median(off, ref, b):.4f} on {_median(on, ref, b):.4f}; "
           f"rest off {_median(off, ref, m['floor_rest']):.4f} on {_median(on, ref, m['floor_rest']):.4f}")
+    assert b.sum() > 500
+    assert _median(on, ref, b) < FLOOR_BOUND
+    assert _median(on, ref, m["floor_rest"]) < _median(off, ref, m["floor_rest"]) + 0.01
+
+
+FLOOR_BOUND = 0.5  # measured 0.262 (off: 1.421); ~2 x (four fixed lobe rays against Cycles' lobe)
 
 
 def test_nothing_to_reflect_is_unchanged(addon):

@@ -401,7 +401,7 @@ class Pipeline:
         sl.draw_fullscreen(bg, fb, w, h, lambda s: sl.bind_inputs(s, bg_textures, background),
                            depth_test="LESS_EQUAL")
         if plan is not None:  # glass reading the opaque scene, then the reflections (gpu/ssr.py)
-            self._ssr_phases(frame, plan, draws, inputs, probe_defines, ao_defines, fb, vp, w, h)
+            ssr_gpu.phases(self, frame, plan, draws, inputs, probe_defines, ao_defines, fb, vp, w, h)
 
     def _draw_meshes(self, pairs: list, inputs: tuple, vp, prepass: bool = True, depth_write: bool = True,
                      ssr=None) -> None:
@@ -437,30 +437,6 @@ class Pipeline:
         gpu.state.face_culling_set("NONE")
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
-
-    def _ssr_phases(self, frame, plan, draws, inputs, probe_defines, ao_defines, fb, vp, w: int, h: int) -> None:
-        """After the opaque draws and the background (gpu/ssr.py module docstring): copy, the
-        refracting glass, copy again, the reflecting draws' SSR variants."""
-        import gpu
-
-        ubo = self.ssr.block(frame, w, h)
-
-        def variants(idx):
-            return [(draws[i], instancing.variant(mats.mesh_spec(
-                draws[i][2], probe_defines, self.frame_lights.defines, ao_defines,
-                ssr_gpu.mesh_defines(draws[i][2], frame.ssr)), draws[i][0])) for i in idx]
-
-        textures = self.ssr.copy(self, frame, fb, w, h)
-        for idx, last in ((plan.glass, False), (plan.reflect, True)):
-            if not idx:
-                continue
-            if last and plan.glass:  # the reflections see the glass
-                textures = self.ssr.copy(self, frame, fb, w, h)
-            with fb.bind():
-                gpu.state.viewport_set(0, 0, w, h)
-                self._draw_meshes(variants(idx), inputs, vp, prepass=not last, depth_write=not last,
-                                  ssr=(ubo, textures))
-            self.ssr.redraws += len(idx)
 
     @staticmethod
     def _depth_prepass(draws: list, blocks: dict, vp) -> None:

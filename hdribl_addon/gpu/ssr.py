@@ -167,3 +167,35 @@ class SSRPass:
             sh, {"scene_color": color, "scene_depth": depth}, {"proj_z": proj_z}))
         self.copies += 1
         return {"ssr_color": out_c, "ssr_depth": out_d}
+
+
+def phases(pipe, frame, plan: Plan, draws: list, inputs: tuple, probe_defines: tuple, ao_defines: tuple, fb, vp,
+           w: int, h: int) -> None:
+    """After the opaque draws and the background of ``pipe``'s scene pass into ``fb`` (module
+    docstring): copy, the refracting glass, copy again, the reflecting draws' SSR variants
+    (gpu/pipeline.py Pipeline._draw_meshes draws each phase)."""
+    import gpu
+
+    from . import instancing
+    from . import materials as mats  # (materials imports this module)
+
+    ubo = pipe.ssr.block(frame, w, h)
+
+    def variants(idx):
+        return [(draws[i], instancing.variant(mats.mesh_spec(
+            draws[i][2], probe_defines, pipe.frame_lights.defines, ao_defines,
+            mesh_defines(draws[i][2], frame.ssr)), draws[i][0])) for i in idx]
+
+    textures = pipe.ssr.copy(pipe, frame, fb, w, h)
+    for idx, reflecting in ((plan.glass, False), (plan.reflect, True)):
+        if not idx:
+            continue
+        if reflecting and plan.glass:  # the reflections see the glass
+            textures = pipe.ssr.copy(pipe, frame, fb, w, h)
+        with fb.bind():
+            gpu.state.viewport_set(0, 0, w, h)
+            # glass: its own depth pre-pass and depth writes; reflections: only the visible
+            # fragments of what the opaque phase drew (LESS_EQUAL, no depth writes)
+            pipe._draw_meshes(variants(idx), inputs, vp, prepass=not reflecting, depth_write=not reflecting,
+                              ssr=(ubo, textures))
+        pipe.ssr.redraws += len(idx)
