@@ -58,6 +58,7 @@ def test_mirror_beside_box(addon):
     print(f"rest of sphere: off {_median(off, ref, rest):.4f} on {_median(on, ref, rest):.4f}")
     print(f"box itself: {_median(on, ref, m['box']):.4f}")
     assert box.sum() > 100
+    assert _median(off, ref, box) > 0.8  # SSR off shows the probe there (measured 0.953)
     assert _median(on, ref, box) < MIRROR_BOUND
     # the rest of the sphere reflects the probe as before (no hit: bit for bit the probe's)
     assert _median(on, ref, rest) <= _median(off, ref, rest) + 1e-4
