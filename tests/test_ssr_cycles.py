@@ -59,6 +59,9 @@ def test_mirror_beside_box(addon):
     print(f"box itself: {_median(on, ref, m['box']):.4f}")
     assert box.sum() > 100
     assert _median(off, ref, box) > 0.8  # SSR off shows the probe there (measured 0.953)
+    # each switch alone: refraction on, reflections off draws the mirror as off does
+    refr_only = _hdribl(scene, False, True)
+    assert np.abs(refr_only - off).max() <= 1e-6 * np.abs(off).max()
     assert _median(on, ref, box) < MIRROR_BOUND
     # the rest of the sphere reflects the probe as before (no hit: bit for bit the probe's)
     assert _median(on, ref, rest) <= _median(off, ref, rest) + 1e-4

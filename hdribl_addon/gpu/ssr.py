@@ -61,7 +61,7 @@ def refracts(material, settings) -> bool:
 
 
 def mesh_defines(material, settings) -> tuple:
-    """The defines of ``material``'s SSR variant (() for none): SSR_REFLECT or SSR_REFRACT, the
+    """The defines of ``material``'s SSR variant (() for none): SSR_REFLECT and / or SSR_REFRACT, the
     march's step counts and, for rough GLOSSY, the lobe's rays and their Hammersley angles."""
     refl, refr = reflects(material, settings), refracts(material, settings)
     if not (refl or refr):
@@ -69,7 +69,10 @@ def mesh_defines(material, settings) -> tuple:
     rays = 1
     if material.brdf == "GLOSSY" and (material.has_input("roughness") or material.roughness > ONE_RAY_ROUGHNESS):
         rays = max(1, int(settings.lobe_rays))
-    out = [("SSR_REFLECT" if refl else "SSR_REFRACT", 1), ("SSR_STEPS", max(1, int(settings.steps))),
+    # refracting glass reflects the screen too (one ray), in its own phase
+    kinds = [("SSR_REFLECT", 1)] if refl or (refr and settings.reflections) else []
+    kinds += [("SSR_REFRACT", 1)] if refr else []
+    out = kinds + [("SSR_STEPS", max(1, int(settings.steps))),
            ("SSR_REFINE", max(0, int(settings.refine))), ("SSR_LOBE_RAYS", rays),
            ("SSR_EDGE_FADE", repr(core_ssr.EDGE_FADE)), ("SSR_DEPTH_BIAS", repr(core_ssr.DEPTH_BIAS))]
     if rays > 1:

@@ -119,7 +119,7 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
   float n2 = inside ? 1.0 : ior;
   float eta = n1 / n2;
   float k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
-  vec3 lr = glass_radiance(reflect(v, n), false);
+  vec3 lr = SCREEN_REFLECT(v, n, MAT_GLASS_ROUGHNESS, glass_radiance(reflect(v, n), false)); /* ssr.glsl */
   if (k < 0.0) {
     return lr; /* total internal reflection: F = 1 */
   }

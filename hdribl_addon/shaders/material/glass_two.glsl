@@ -91,7 +91,7 @@ vec3 glass_two_interface(vec3 v, vec3 n, bool inside, vec3 albedo)
   float k1 = 1.0 - eta * eta * (1.0 - cos_i * cos_i); /* < 0: total internal reflection (inside only) */
   float f1 = k1 < 0.0 ? 1.0 : fresnel_term(cos_i, n1, n2);
   vec3 r1 = reflect(v, n);
-  vec3 lr = glass_radiance(r1, false);
+  vec3 lr = SCREEN_REFLECT(v, n, MAT_GLASS_ROUGHNESS, glass_radiance(r1, false)); /* ssr.glsl */
   vec3 t = k1 < 0.0 ? r1 : refract(v, n, eta); /* r1: a finite direction, weight 1 - F1 = 0 */
   vec3 m = vec3(0.0);
   bool exits = !inside && glass_exit(world_pos, t, m);
