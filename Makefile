@@ -10,7 +10,7 @@ ENV := $(PYTHON) scripts/blender_env.py
 
 demo:
 	$(ENV) run $(BLENDER) scripts/render.py --scene default --probe courtyard --resolution 1280 720 \
-		--output out/demo.png --hdr-output out/demo_hdr.exr --stats out/demo_stats.json
+		--set use_ssr_refraction=True --output out/demo.png --hdr-output out/demo_hdr.exr --stats out/demo_stats.json
 
 test:
 	$(ENV) test

@@ -344,7 +344,13 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     )
     # --- end of ambient occlusion ---------------------------------------------------------------
     # --- screen-space reflections and refraction (issue 28, core/ssr.py; README: Reflections)
-    # Defaults from the speed-against-error curves (docs/measurements.md, "Screen-space reflections")
+    # Defaults from the speed-against-error curves (docs/measurements.md, "Screen-space reflections
+    # and refraction"; python -m bench --case ssr_frame, the bench frame, CPU time / wall time
+    # against both off, Blender 5.0.1 on llvmpipe): reflections alone 1.25 / 1.18 x at 720p,
+    # 1.29 / 1.36 x at 1080p: on (budget 1.4 x). Refraction alone 1.47-1.62 / 1.31-1.33 x, both
+    # 1.87-1.95 / 1.60-2.03 x (each glass pixel marches two rays at the 2 x 2 supersampled size):
+    # refraction is off by default. Ray Steps 24: the reflected box's median error against 256
+    # steps is 0.9 % (p90 24 %); 16 steps 1.5 % (p90 96 %: rays that miss), 32 steps 0.36 % (7 %)
     use_ssr_reflections: BoolProperty(
         name="Screen-Space Reflections",
         description="Mirror, glossy and porcelain surfaces reflect the objects on screen (traced through the depth buffer); where a ray leaves the screen or hits nothing they reflect the probe. Viewport and final render alike",
@@ -353,8 +359,8 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     )
     use_ssr_refraction: BoolProperty(
         name="Screen-Space Refraction",
-        description="Glass shows the objects behind it along its refracted rays, the probe where a ray leaves the screen",
-        default=True,
+        description="Glass shows the objects behind it along its refracted rays (and, with reflections on, the objects it reflects), the probe where a ray leaves the screen; off by default: it about doubles the cost of glass",
+        default=False,
         update=_tag_redraw,
     )
     ssr_quality: EnumProperty(

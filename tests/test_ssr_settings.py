@@ -17,8 +17,9 @@ def test_settings_reach_the_frame(addon):
     scene = bpy.data.scenes.new("ssr_settings")
     try:
         s = scene.hdribl
-        assert s.use_ssr_reflections and s.use_ssr_refraction and s.ssr_quality == "MEDIUM"
+        assert s.use_ssr_reflections and not s.use_ssr_refraction and s.ssr_quality == "MEDIUM"
         assert ssr_settings(scene) == core_ssr.SSRSettings()
+        s.use_ssr_refraction = True
         s.ssr_steps, s.ssr_thickness, s.ssr_max_distance, s.ssr_quality, s.ssr_max_roughness = 40, 0.125, 7.0, "HIGH", 0.25
         s.use_ssr_refraction = False
         assert ssr_settings(scene) == core_ssr.SSRSettings(refraction=False, steps=40, thickness=0.125, max_distance=7.0,

@@ -54,7 +54,7 @@ class SSRSettings:
     FrameData.ssr None: both off)."""
 
     reflections: bool = True
-    refraction: bool = True
+    refraction: bool = False  # off by default: scene.hdribl.use_ssr_refraction (properties.py)
     steps: int = DEFAULT_STEPS
     refine: int = DEFAULT_REFINE
     thickness: float = DEFAULT_THICKNESS
