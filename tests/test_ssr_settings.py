@@ -64,11 +64,11 @@ def test_which_materials_read_the_screen():
     from hdribl_addon.core.scene_data import MaterialData
     from hdribl_addon.gpu import ssr
 
-    s = core_ssr.SSRSettings()
+    s = core_ssr.SSRSettings(refraction=True)
     mirror, glass = MaterialData(brdf="MIRROR"), MaterialData(brdf="GLASS")
     rough = MaterialData(brdf="GLOSSY", roughness=0.6)
     assert ssr.reflects(mirror, s) and not ssr.reflects(glass, s) and not ssr.reflects(rough, s)
-    assert ssr.refracts(glass, s) and not ssr.refracts(mirror, s)
+    assert ssr.refracts(glass, s) and not ssr.refracts(mirror, s) and not ssr.refracts(glass, core_ssr.SSRSettings())
     assert not ssr.reflects(mirror, None) and not ssr.reflects(MaterialData(brdf="DIFFUSE"), s)
     assert dict(ssr.mesh_defines(MaterialData(brdf="GLOSSY", roughness=0.3), s))["SSR_LOBE_RAYS"] == 4
     assert dict(ssr.mesh_defines(mirror, s))["SSR_LOBE_RAYS"] == 1
