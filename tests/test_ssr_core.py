@@ -115,6 +115,7 @@ def test_edge_fade():
     assert ssr.edge_weight((0.5 * ssr.EDGE_FADE, 0.5)) == pytest.approx(0.5)
     assert ssr.roughness_fade(0.2, 0.5) == 1.0 and ssr.roughness_fade(0.5, 0.5) == 0.0
     assert ssr.roughness_fade(0.375, 0.5) == pytest.approx(0.5)
+    assert ssr.roughness_fade(0.0, 0.0) == 1.0 and ssr.roughness_fade(0.01, 0.0) == 0.0  # no 0 / 0
 
 
 @pytest.mark.parametrize("alpha", [0.04, 0.25, 0.6])

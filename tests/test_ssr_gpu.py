@@ -71,3 +71,15 @@ def test_gpu_march_matches_fp64_twin(addon, gpu_run):
 # ray grazes the box's edge may fall either side
 AGREE_HITS = 0.25  # measured 97 fp64 hits, 85 GPU pixels changed (0.12)
 AGREE_FRACTION = 0.97  # measured 1344 of 1356 (0.991)
+
+
+def test_extreme_settings_stay_finite(addon):
+    """Settings at their limits (1 step, no thickness, no distance, max roughness 0; and many
+    steps with a long reach) give finite pixels, never NaN."""
+    from test_ssr_cycles import _hdribl
+
+    scene, _m = ss.mirror_box(48, 48)
+    for kw in (dict(ssr_steps=1, ssr_thickness=0.0, ssr_max_distance=0.0, ssr_max_roughness=0.0),
+               dict(ssr_steps=256, ssr_thickness=100.0, ssr_max_distance=1e6, ssr_max_roughness=1.0)):
+        img = _hdribl(scene, **kw)
+        assert np.isfinite(img).all(), kw

@@ -42,6 +42,7 @@ DEFAULT_REFINE = 4
 DEFAULT_THICKNESS = 0.25  # metres of surface behind the depth buffer
 DEFAULT_MAX_DISTANCE = 50.0  # metres along the ray
 EDGE_FADE = 0.08  # fraction of the screen over which a hit fades out at its border
+MIN_MAX_ROUGHNESS = 1e-6  # the fade's divisor at least this (a max roughness of 0: no 0 / 0)
 DEPTH_BIAS = 1e-4  # relative: a ray must lie this far behind the buffer to hit (no self-hits)
 BACKGROUND_DEPTH = 1e30  # the linear depth of a texel no mesh covers (never hit)
 # scene.hdribl.ssr_quality -> rays per pixel on a rough surface
@@ -100,10 +101,11 @@ def _radical_inverse(k: int) -> float:
 
 
 def roughness_fade(roughness: float, max_roughness: float) -> float:
-    """The SSR weight of a surface of ``roughness``: 1 below max/2, 0 above max, linear between."""
-    if max_roughness <= 0.0:
-        return 0.0
-    return float(np.clip(2.0 - 2.0 * roughness / max_roughness, 0.0, 1.0))
+    """The SSR weight of a surface of ``roughness``: 1 below max/2, 0 above max, linear between;
+    the shader divides by max(max_roughness, MIN_MAX_ROUGHNESS) (gpu/ssr.py SSRPass.block), so a
+    max of 0 keeps the perfectly smooth surfaces only."""
+    m = max(float(max_roughness), MIN_MAX_ROUGHNESS)
+    return float(np.clip(2.0 - 2.0 * roughness / m, 0.0, 1.0))
 
 
 def edge_weight(uv) -> float:

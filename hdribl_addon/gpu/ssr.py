@@ -152,7 +152,8 @@ class SSRPass:
 
         s = frame.ssr
         row = -np.asarray(frame.camera.view, np.float64)[2]
-        data = np.array([w, h, 1.0 / w, 1.0 / h, *row, s.thickness, s.max_distance, s.max_roughness, 0.0],
+        data = np.array([w, h, 1.0 / w, 1.0 / h, *row, max(s.thickness, 0.0), max(s.max_distance, 0.0),
+                         max(s.max_roughness, core_ssr.MIN_MAX_ROUGHNESS), 0.0],
                         np.float32)
         if self._ubo is None:
             self._ubo = gpu.types.GPUUniformBuf(data)
