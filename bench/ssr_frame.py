@@ -30,7 +30,7 @@ def _variants(s):
             "both": setup(True, True)}
 
 
-def _steps_curve(size: int) -> dict:
+def _steps_curve(size: int, steps=STEPS) -> dict:
     """Median relative error of the reflected box against 256 steps, per step count, and the CPU
     ms of each render (one sample, no post)."""
     import bpy
@@ -54,7 +54,7 @@ def _steps_curve(size: int) -> dict:
     ref, ref_ms = render(256)
     box = masks["reflected_box"]
     out = {"pixels": int(box.sum()), "256": dict(cpu_ms=ref_ms)}
-    for n in STEPS:
+    for n in steps:
         img, ms = render(n)
         rel = np.abs(img[..., :3] - ref[..., :3]).sum(-1) / np.maximum(np.abs(ref[..., :3]).sum(-1), 1e-6)
         out[str(n)] = dict(median=float(np.median(rel[box])), p90=float(np.percentile(rel[box], 90)), cpu_ms=ms)
@@ -74,11 +74,13 @@ def ssr_frame(ctx) -> dict:
     for w, h in sizes:
         scene = bench_frame.frame_scene(w, h)
         labels = _variants(scene.hdribl)
+        if ctx.quick:  # a smoke run: off and both
+            labels = {k: labels[k] for k in ("off", "both")}
         row = bench_frame.alternating_renders(scene, {k: "HDRIBL" for k in labels}, rounds, setups=labels)
         out[f"{w}x{h}"] = {k: dict(ms=row[k]["ms"], cpu_ms=row[k]["cpu_ms"],
                                    ratio=1.0 if k == "off" else row["ratios"][k]["median"],
                                    cpu_ratio=row[k]["cpu_ms"] / row["off"]["cpu_ms"]) for k in labels}
-    out["steps"] = _steps_curve(64 if ctx.quick else 192)
+    out["steps"] = _steps_curve(48, (8, 24)) if ctx.quick else _steps_curve(192)
     last = out[f"{sizes[-1][0]}x{sizes[-1][1]}"]
     out["ms"], out["ref_ms"] = last["both"]["ms"], last["off"]["ms"]
     return out
