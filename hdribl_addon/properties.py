@@ -346,9 +346,10 @@ class HDRIBL_SceneSettings(bpy.types.PropertyGroup):
     # --- screen-space reflections and refraction (issue 28, core/ssr.py; README: Reflections)
     # Defaults from the speed-against-error curves (docs/measurements.md, "Screen-space reflections
     # and refraction"; python -m bench --case ssr_frame, the bench frame, CPU time / wall time
-    # against both off, Blender 5.0.1 on llvmpipe): reflections alone 1.25 / 1.18 x at 720p,
-    # 1.29 / 1.36 x at 1080p: on (budget 1.4 x). Refraction alone 1.47-1.62 / 1.31-1.33 x, both
-    # 1.87-1.95 / 1.60-2.03 x (each glass pixel marches two rays at the 2 x 2 supersampled size):
+    # against both off, Blender 5.0.1 on llvmpipe, two runs): reflections alone 1.20-1.29 /
+    # 1.18-1.36 x: on (budget 1.4 x). Refraction alone 1.27-1.62 / 1.31-1.33 x, with the
+    # reflections 1.71-1.95 / 1.60-2.03 x (each glass pixel marches two rays at the 2 x 2
+    # supersampled size):
     # refraction is off by default. Ray Steps 24: the reflected box's median error against 256
     # steps is 0.9 % (p90 24 %); 16 steps 1.5 % (p90 96 %: rays that miss), 32 steps 0.36 % (7 %)
     use_ssr_reflections: BoolProperty(

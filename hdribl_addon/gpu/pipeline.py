@@ -16,7 +16,9 @@ The passes of one frame (:meth:`Pipeline.render`, read it top to bottom):
     scene      background from the cube, then meshes with depth             -> HDR (RGBA32F)
                anti-aliased (core/antialias.py): SUPERSAMPLE draws it at k x the size and
                box-resolves it (aa_resolve); JITTER draws it once per sub-pixel offset and
-               averages in HDR (aa_accumulate), before the luminance reduction of the post
+               averages in HDR (aa_accumulate), before the luminance reduction of the post;
+               with screen-space rays (frame.ssr, issue 28) glass and the reflecting draws come
+               after the opaque ones and read a copy of the screen (gpu/ssr.py phases)
     post       exposure / bloom / vignette / tone mapping (gpu/post.py)     -> display (RGBA32F)
     readback   the HDR and display images, each only when asked for
 """
@@ -362,7 +364,9 @@ class Pipeline:
         shaded once; each pixel holds what the background-first order gave), into ``fb``. ``blocks``: the
         instances' ObjectBlocks (:meth:`_object_blocks`); ``samplers``: the probe's textures by
         whether a shader reads the irradiance (GPUProbe.samplers); ``jitter``: the sub-pixel
-        offset (dx, dy) of this pass, in pixels of ``w`` x ``h`` (core/antialias.py)."""
+        offset (dx, dy) of this pass, in pixels of ``w`` x ``h`` (core/antialias.py). A frame
+        with screen-space rays and a material that reads them (gpu/ssr.py SSRPass.plan) draws
+        its opaque draws here, then gpu/ssr.py phases the glass and the reflections."""
         import gpu
 
         # what the shaders read, prepared on the CPU first (matrices as numpy (4, 4): bind_inputs
