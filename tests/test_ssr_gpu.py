@@ -83,3 +83,31 @@ def test_extreme_settings_stay_finite(addon):
                dict(ssr_steps=256, ssr_thickness=100.0, ssr_max_distance=1e6, ssr_max_roughness=1.0)):
         img = _hdribl(scene, **kw)
         assert np.isfinite(img).all(), kw
+
+
+def test_mirror_shows_the_glass(addon):
+    """The reflections read a second copy of the screen made after the glass (gpu/ssr.py): the
+    mirror beside a red glass box shows the box red, as the glass draws it, where the first copy
+    (the opaque scene only) has the probe behind it."""
+    import bpy
+
+    from test_ssr_cycles import _hdribl
+
+    scene, masks = ss.mirror_box(64, 64)
+    box = [o for o in scene.objects if o.name.startswith("RedBox")][0]
+    glass = bpy.data.materials.new("ssr_red_glass")
+    glass.hdribl.brdf, glass.hdribl.color = "GLASS", (0.9, 0.05, 0.05)
+    box.data.materials[0] = glass
+    refl = masks["reflected_box"]
+    off = _hdribl(scene, False, False)
+    on = _hdribl(scene, True, True)
+
+    def redness(img):
+        c = img[refl, :3].mean(0)
+        return c[0] / max(c[1] + c[2], 1e-6)
+
+    print(f"reflected glass box ({refl.sum()} px): redness off {redness(off):.3f}, on {redness(on):.3f}")
+    assert redness(on) > RED_GAIN * redness(off)
+
+
+RED_GAIN = 1.1  # measured 0.746 against 0.604 (1.24 x); without the second copy 0.604 (1.00 x)
