@@ -109,20 +109,6 @@ def test_misses():
     assert not far.hit
 
 
-def test_depth_range_bounds_the_march():
-    """core/ssr.py depth_range: the view depths of a box's corners; a ray is not marched past it."""
-    view, proj, vp, row = _camera()
-    m = np.eye(4)
-    m[:3, 3] = (0.0, 2.0, 0.0)
-    lo, hi = ssr.depth_range([(((-1, -1, -1), (1, 1, 1)), m)], row)
-    assert (lo, hi) == pytest.approx((6.0, 8.0))  # the eye at y = -5 looks along +y
-    depth = _plane_depth(view, proj, (0, 3.0, 0), (0, 1.0, 0))  # the wall at depth 8
-    x, d = np.array([0.2, -1.0, -0.1]), np.array([0.3, 1.0, 0.1]) / np.linalg.norm([0.3, 1.0, 0.1])
-    s = ssr.SSRSettings(steps=32)
-    assert ssr.march(x, d, vp, row, depth, s, (lo, 8.0 + s.thickness)).hit  # widened as gpu/ssr.py does
-    assert not ssr.march(x, d, vp, row, depth, s, (lo, 7.5)).hit  # the wall lies past the range
-
-
 def test_edge_fade():
     assert ssr.edge_weight((0.5, 0.5)) == 1.0
     assert ssr.edge_weight((0.0, 0.5)) == 0.0

@@ -54,7 +54,7 @@ def test_gpu_march_matches_fp64_twin(addon, gpu_run):
         t = ss.sphere_hit(o, d[y, x])
         p = o + t * d[y, x]
         r = d[y, x] - 2.0 * (d[y, x] @ p) * p
-        hit = core_ssr.march(p, r, vp, row, depth, s, pipe.ssr.zrange)
+        hit = core_ssr.march(p, r, vp, row, depth, s)
         want = off[y, x, :3] + hit.weight * (_bilinear(color[..., :3], hit.uv) - off[y, x, :3]) if hit.hit else off[y, x, :3]
         hits += hit.weight > 0
         gpu_hits += bool(np.any(np.abs(on[y, x, :3] - off[y, x, :3]) > 1e-6 * np.abs(off[y, x, :3]).max()))

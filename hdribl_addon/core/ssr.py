@@ -16,8 +16,7 @@ perspective-correct walk along the ray's projection in screen space):
                                                  (z / w and 1 / w are affine in screen space)
 
 The segment ends at ``max_distance`` along the ray, earlier where it would come within 10 % of
-the eye's plane (w1 >= 0.1 w0) or leave the view-depth range of the drawn meshes' boxes
-(``depth_range``: past it there is nothing to hit), and is clipped to the screen. It is walked in ``steps`` equal
+the eye's plane (w1 >= 0.1 w0), and is clipped to the screen. It is walked in ``steps`` equal
 screen steps of at least one pixel. A step hits where the ray has gone behind the depth buffer
 by less than the thickness: 0 < z(u) - Z(s(u)) <= thickness + |z(u) - z(u - du)| (the
 surface's assumed thickness plus the ray's own depth extent over the step: the model of
@@ -123,27 +122,11 @@ class Hit:
     depth: float  # the ray's view depth there
 
 
-def depth_range(boxes, depth_row) -> tuple[float, float]:
-    """(nearest, farthest) view depth of the corners of ``boxes`` ((lo, hi) object box, (4, 4)
-    model matrix; gpu/instancing.py instance_boxes): every mesh the depth buffer holds lies in it."""
-    row = np.asarray(depth_row, np.float64)
-    if not boxes:
-        return (0.0, 0.0)
-    corners = np.array([[x, y, z, 1.0] for x in (0, 1) for y in (0, 1) for z in (0, 1)])
-    zs = []
-    for (lo, hi), m in boxes:
-        lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
-        pts = np.concatenate([lo + corners[:, :3] * (hi - lo), np.ones((8, 1))], 1)
-        zs.append(pts @ (np.asarray(m, np.float64).T @ row))
-    z = np.concatenate(zs)
-    return (float(z.min()), float(z.max()))
-
-
-def march(x, d, viewproj, depth_row, depth_map, settings: SSRSettings, zrange=(-np.inf, np.inf)) -> Hit:
+def march(x, d, viewproj, depth_row, depth_map, settings: SSRSettings) -> Hit:
     """The ray x + t d (world space, d unit) through ``depth_map`` ((h, w) linear view depth,
     rows bottom-up as the GPU's texture; BACKGROUND_DEPTH where nothing is), projected by
     ``viewproj``; ``depth_row``: world -> view depth, depth = row . (p, 1). The shader's
-    ssr_march, step for step, in fp64. ``zrange``: depth_range of the meshes drawn."""
+    ssr_march, step for step, in fp64."""
     vp = np.asarray(viewproj, np.float64)
     row = np.asarray(depth_row, np.float64)
     x = np.asarray(x, np.float64)
@@ -157,11 +140,6 @@ def march(x, d, viewproj, depth_row, depth_map, settings: SSRSettings, zrange=(-
     length = settings.max_distance
     if hd[3] < 0.0:
         length = min(length, 0.9 * h0[3] / -hd[3])
-    if zd > 0.0:  # nothing to hit past the meshes' depth range
-        length = min(length, (zrange[1] - z0) / zd)
-    elif zd < 0.0:
-        length = min(length, (z0 - zrange[0]) / -zd)
-    length = max(length, 0.0)
     h1 = h0 + length * hd
     z1 = z0 + length * zd
     s0, s1 = h0[:2] / h0[3], h1[:2] / h1[3]

@@ -26,7 +26,7 @@ import numpy as np
 from ..core import ssr as core_ssr
 from . import shader_lib as sl
 
-SSR_BLOCK = "struct SSRBlock {\n  vec4 size;\n  vec4 depth_row;\n  vec4 params;\n  vec4 zrange;\n};\n"
+SSR_BLOCK = "struct SSRBlock {\n  vec4 size;\n  vec4 depth_row;\n  vec4 params;\n};\n"
 SSR_UBO = (3, "SSRBlock", "sblock")  # after ObjectBlock (0), MaterialBlock (1), LightBlock (2)
 SSR_SAMPLER_NAMES = ("ssr_color", "ssr_depth")
 REFLECTORS = ("MIRROR", "PORCELAIN", "GLOSSY")
@@ -114,7 +114,6 @@ class SSRPass:
     def __init__(self):
         self._targets: dict = {}
         self._ubo = None
-        self.zrange = (0.0, 0.0)  # the last block's depth range (tests: the twin marches with it)
         self.copies = 0  # copy passes drawn (tests: a frame without SSR materials draws none)
         self.redraws = 0  # SSR variant draws
 
@@ -147,21 +146,14 @@ class SSRPass:
             hit = self._targets[(w, h)] = (color, depth, fb)
         return hit
 
-    def block(self, frame, w: int, h: int, boxes: list):
-        """The SSRBlock of this pass (size, depth row, parameters, the depth range of ``boxes``:
-        gpu/instancing.py instance_boxes of the draws), updated in place."""
+    def block(self, frame, w: int, h: int):
+        """The SSRBlock of this pass (size, depth row, parameters), updated in place."""
         import gpu
 
         s = frame.ssr
         row = -np.asarray(frame.camera.view, np.float64)[2]
-        lo, hi = core_ssr.depth_range(boxes, row)
-        # widened by the thickness (a surface's assumed depth behind it, which a ray may enter)
-        # and a relative 1e-3 (fp32, and the march's last step landing just past a surface)
-        t = max(s.thickness, 0.0)
-        lo, hi = lo - t - 1e-3 * abs(lo), hi + t + 1e-3 * abs(hi)
-        self.zrange = (lo, hi)
         data = np.array([w, h, 1.0 / w, 1.0 / h, *row, max(s.thickness, 0.0), max(s.max_distance, 0.0),
-                         max(s.max_roughness, core_ssr.MIN_MAX_ROUGHNESS), 0.0, lo, hi, 0.0, 0.0],
+                         max(s.max_roughness, core_ssr.MIN_MAX_ROUGHNESS), 0.0],
                         np.float32)
         if self._ubo is None:
             self._ubo = gpu.types.GPUUniformBuf(data)
@@ -191,7 +183,7 @@ def phases(pipe, frame, plan: Plan, draws: list, inputs: tuple, probe_defines: t
     from . import instancing
     from . import materials as mats  # (materials imports this module)
 
-    ubo = pipe.ssr.block(frame, w, h, instancing.instance_boxes(pipe._meshes, draws))
+    ubo = pipe.ssr.block(frame, w, h)
 
     def variants(idx):
         return [(draws[i], instancing.variant(mats.mesh_spec(

@@ -5,8 +5,7 @@
  * BACKGROUND_DEPTH where no mesh is) copied after the opaque draws of this scene pass
  * (gpu/ssr.py, shaders/ssr/ssr_copy_frag.glsl), at its size and with its projection (viewproj,
  * jitter included). sblock: size = (w, h, 1 / w, 1 / h), depth_row = world -> view depth,
- * params = (thickness, max distance, max roughness, 0), zrange = (nearest, farthest) view depth of
- * the drawn meshes' boxes (core/ssr.py depth_range).
+ * params = (thickness, max distance, max roughness, 0).
  *
  * brdf.glsl calls SCREEN_REFLECT(v, n, roughness, probe value) where it reads the probe in a
  * reflected direction, and SCREEN_REFRACT(x, d, roughness, probe value) where glass reads it
@@ -31,14 +30,6 @@ float ssr_march(vec3 x, vec3 d, out vec2 uv_hit)
   if (hd.w < 0.0) {
     len = min(len, 0.9 * h0.w / -hd.w); /* stay in front of the eye: w1 >= 0.1 w0 */
   }
-  /* nothing to hit past the drawn meshes' depth range (sblock.zrange) */
-  if (zd > 0.0) {
-    len = min(len, (sblock.zrange.y - z0) / zd);
-  }
-  else if (zd < 0.0) {
-    len = min(len, (z0 - sblock.zrange.x) / -zd);
-  }
-  len = max(len, 0.0);
   vec4 h1 = h0 + len * hd;
   float z1 = z0 + len * zd;
   vec2 s0 = h0.xy / h0.w;
