@@ -19,3 +19,4 @@ from bench import glass_frame  # noqa: F401  (two-interface glass in the full fr
 from bench import instances  # noqa: F401  (GPU instancing: instances against the same geometry realized)
 from bench import ao_frame  # noqa: F401  (ambient occlusion against the frame without it)
 from bench import light_probe  # noqa: F401  (sphere light probes: the frame and the capture against light probes off)
+from bench import ssr_frame  # noqa: F401  (screen-space reflections and refraction against the frame without them)

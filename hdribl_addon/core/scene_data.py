@@ -266,6 +266,8 @@ class FrameData:
     # --- Light Probe > Sphere objects captured from the scene (issue 28): core/light_probe.py
     # LightProbeSettings; None: none (the frame renders as without the feature, bit for bit)
     light_probes: object = None
+    # --- screen-space reflections and refraction (issue 28): core/ssr.py SSRSettings; None: off
+    ssr: object = None
 
 
 def perspective_matrix(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:

@@ -42,7 +42,7 @@ from . import shader_lib as sl
 
 LOCAL_PROBE_BLOCK = ("struct LocalProbeBlock {\n  mat4 influence;\n  mat4 parallax;\n  vec4 position;\n"
                      "  vec4 params;\n};\n")
-LOCAL_UBO = (3, "LocalProbeBlock", "lpblock")  # after ObjectBlock, MaterialBlock, LightBlock
+LOCAL_UBO = (4, "LocalProbeBlock", "lpblock")  # after ObjectBlock, MaterialBlock, LightBlock, SSRBlock (gpu/ssr.py)
 LOCAL_SAMPLER_NAMES = ("lp_env", "lp_irr", "lp_pref")
 # BRDFs that read a local probe (a holdout and a shadow catcher show the world behind them)
 READERS = ("MIRROR", "GLASS", "GLOSSY", "DIFFUSE", "PORCELAIN")

@@ -16,7 +16,9 @@ The passes of one frame (:meth:`Pipeline.render`, read it top to bottom):
     scene      background from the cube, then meshes with depth             -> HDR (RGBA32F)
                anti-aliased (core/antialias.py): SUPERSAMPLE draws it at k x the size and
                box-resolves it (aa_resolve); JITTER draws it once per sub-pixel offset and
-               averages in HDR (aa_accumulate), before the luminance reduction of the post
+               averages in HDR (aa_accumulate), before the luminance reduction of the post;
+               with screen-space rays (frame.ssr, issue 28) glass and the reflecting draws come
+               after the opaque ones and read a copy of the screen (gpu/ssr.py phases)
     post       exposure / bloom / vignette / tone mapping (gpu/post.py)     -> display (RGBA32F)
     readback   the HDR and display images, each only when asked for
 """
@@ -46,6 +48,7 @@ from . import shader_lib as sl
 from .scene_aa import accumulation_key  # noqa: F401  (the engine reads it from here)
 from .meshes import MeshBatches, gl_matrix, normal_matrix
 from . import shadows as gpu_shadows
+from . import ssr as ssr_gpu
 from ..core import shadows as core_shadows
 from .passes import PassClock
 from .post import PostChain
@@ -174,6 +177,7 @@ class Pipeline:
         self.frame_lights = gpu_shadows.FrameLights()  # the last frame's lights (gpu/shadows.py)
         self.ao = ao_gpu.AOPass()  # ambient occlusion's targets (issue 26)
         self.light_probes = lp_gpu.LightProbePass(lambda: Pipeline(probes=self.probes))  # issue 28
+        self.ssr = ssr_gpu.SSRPass()  # screen-space reflections and refraction's copies (issue 28)
         _LIVE_PIPELINES.add(self)
 
     def release(self) -> None:
@@ -194,6 +198,7 @@ class Pipeline:
         self.frame_lights = gpu_shadows.FrameLights()
         self.ao.release()
         self.light_probes.release()
+        self.ssr.release()
         self.probes.clear()
 
     # --- resources ------------------------------------------------------------------------
@@ -362,7 +367,9 @@ class Pipeline:
         shaded once; each pixel holds what the background-first order gave), into ``fb``. ``blocks``: the
         instances' ObjectBlocks (:meth:`_object_blocks`); ``samplers``: the probe's textures by
         whether a shader reads the irradiance (GPUProbe.samplers); ``jitter``: the sub-pixel
-        offset (dx, dy) of this pass, in pixels of ``w`` x ``h`` (core/antialias.py)."""
+        offset (dx, dy) of this pass, in pixels of ``w`` x ``h`` (core/antialias.py). A frame
+        with screen-space rays and a material that reads them (gpu/ssr.py SSRPass.plan) draws
+        its opaque draws here, then gpu/ssr.py phases the glass and the reflections."""
         import gpu
 
         # what the shaders read, prepared on the CPU first (matrices as numpy (4, 4): bind_inputs
@@ -385,40 +392,58 @@ class Pipeline:
         # whether this pass's background read the mip chain (stats['aa']['background_filtered'])
         self.background_filtered = mats.reads_footprint(bg_spec.defines)
         background = {"ray_basis": basis, "bg_alpha": 0.0 if frame.transparent_background else 1.0}
-        bg, *shaders = [sl.shader(spec) for spec in [bg_spec] + specs]  # compiled once per process
-        images = self._image_textures(draws)
-        material_ubos = self._material_blocks(draws)
+        bg = sl.shader(bg_spec)  # compiled once per process
         back = self._back_face_pass(draws, blocks, vp, cam_pos, w, h)
-
+        common = {"viewproj": vp, "cam_pos": cam_pos, "back_rect": self.back_rect,
+                  "ao_depth": [float(x) for x in -np.asarray(cam.view, np.float64)[2]]}  # world -> view depth
+        inputs = (blocks, samplers, back, self._image_textures(draws), self._material_blocks(draws), ao_samplers, common)
+        plan = self.ssr.plan(frame, draws)  # screen-space rays (gpu/ssr.py): None draws as before
+        opaque = list(range(len(draws))) if plan is None else plan.opaque
         with fb.bind():  # no colour clear: the meshes and the background write every pixel
             fb.clear(depth=1.0)
             gpu.state.viewport_set(0, 0, w, h)
-            gpu.state.depth_test_set("LESS_EQUAL")
-            gpu.state.depth_mask_set(True)
             self.culled_draws = 0
-            if self.depth_prepass:
-                self._depth_prepass(draws, blocks, vp)
-            common = {"viewproj": vp, "cam_pos": cam_pos, "back_rect": self.back_rect,
-                      "ao_depth": [float(x) for x in -np.asarray(cam.view, np.float64)[2]]}  # world -> view depth
-            for (inst, batch, mat, cull), spec, sh in zip(draws, specs, shaders):
-                gpu.state.face_culling_set(cull or "NONE")
-                self.culled_draws += cull is not None
-                sh.bind()
-                own = {**instancing.bind_object(sh, inst, blocks), **self.light_probes.bind(sh, spec, inst)}
-                if any(name == "mblock" for _slot, _typ, name in spec.uniform_bufs):
-                    sh.uniform_block("mblock", material_ubos[mat])
-                if any(name == "lblock" for _slot, _typ, name in spec.uniform_bufs):
-                    sh.uniform_block("lblock", lights.block)
-                # the variant's samplers, then exactly the push constants it declares (and reads)
-                sl.bind_inputs(sh, {**mats.draw_samplers(mat, spec, samplers, back, images, lights.samplers, ao_samplers), **own},
-                               mats.push_values(mat, spec, common))
-                instancing.draw(batch, sh, inst)
-            gpu.state.face_culling_set("NONE")
-            gpu.state.depth_test_set("NONE")
-            gpu.state.depth_mask_set(False)
+            self._draw_meshes([(draws[i], specs[i]) for i in opaque], inputs, vp)
         bg_textures = {name: samplers[False][name] for _slot, _typ, name in bg_spec.samplers}
         sl.draw_fullscreen(bg, fb, w, h, lambda s: sl.bind_inputs(s, bg_textures, background),
                            depth_test="LESS_EQUAL")
+        if plan is not None:  # glass reading the opaque scene, then the reflections (gpu/ssr.py)
+            ssr_gpu.phases(self, frame, plan, draws, inputs, probe_defines, ao_defines, fb, vp, w, h)
+
+    def _draw_meshes(self, pairs: list, inputs: tuple, vp, prepass: bool = True, depth_write: bool = True,
+                     ssr=None) -> None:
+        """Into the bound scene framebuffer: the depth pre-pass of ``pairs`` ((draw, spec)), then
+        each shaded with its variant; ``ssr``: (SSRBlock, its textures) of SSR variants."""
+        import gpu
+
+        blocks, samplers, back, images, material_ubos, ao_samplers, common = inputs
+        lights = self.frame_lights
+        gpu.state.depth_test_set("LESS_EQUAL")
+        gpu.state.depth_mask_set(True)
+        if self.depth_prepass and prepass:
+            self._depth_prepass([d for d, _spec in pairs], blocks, vp)
+        gpu.state.depth_mask_set(depth_write)
+        for (inst, batch, mat, cull), spec in pairs:
+            sh = sl.shader(spec)  # compiled once per process
+            gpu.state.face_culling_set(cull or "NONE")
+            self.culled_draws += cull is not None
+            sh.bind()
+            own = {**instancing.bind_object(sh, inst, blocks), **self.light_probes.bind(sh, spec, inst)}
+            ubos = {name for _slot, _typ, name in spec.uniform_bufs}
+            if "mblock" in ubos:
+                sh.uniform_block("mblock", material_ubos[mat])
+            if "lblock" in ubos:
+                sh.uniform_block("lblock", lights.block)
+            if "sblock" in ubos:
+                sh.uniform_block("sblock", ssr[0])
+            # the variant's samplers, then exactly the push constants it declares (and reads)
+            sl.bind_inputs(sh, {**mats.draw_samplers(mat, spec, samplers, back, images, lights.samplers, ao_samplers,
+                                                     ssr[1] if ssr else None), **own},
+                           mats.push_values(mat, spec, common))
+            instancing.draw(batch, sh, inst)
+        gpu.state.face_culling_set("NONE")
+        gpu.state.depth_test_set("NONE")
+        gpu.state.depth_mask_set(False)
 
     @staticmethod
     def _depth_prepass(draws: list, blocks: dict, vp) -> None:
