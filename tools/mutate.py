@@ -1364,8 +1364,8 @@ MUTANTS = [
            ("tests/test_light_probe_gpu.py::test_identical_capture_reads_its_levels_from_the_disk_cache",),
            "a capture's GGX levels and irradiance built again for identical content (no disk cache)"),
     Mutant("lp_accumulation_ignores_probes", A + "gpu/scene_aa.py",
-           "            bool(frame.transparent_background), aa, tuple(frame.lights), frame.shadows, frame.ao,\n            frame.light_probes)",
-           "            bool(frame.transparent_background), aa, tuple(frame.lights), frame.shadows, frame.ao)",
+           "            frame.light_probes, frame.ssr)",
+           "            frame.ssr)",
            ("tests/test_light_probe_gpu.py::test_viewport_accumulation_restarts_when_a_probe_changes",),
            "the viewport keeps accumulating over a moved or re-baked probe"),
 ]
