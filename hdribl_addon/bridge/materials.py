@@ -3,9 +3,11 @@ MaterialData the engine shades, with what it ignores named once."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from .. import compat
 from ..core import nodegraph
+from ..core.layers import PrincipledLayers
 from ..core.scene_data import NO_MATERIAL, MaterialData
 from .nodegraph import NotFollowed, Translator
 from .nodegraph import label as _label
@@ -89,6 +91,58 @@ def _only_glossy_reads(extra: dict, brdf: str) -> dict:
     return out
 
 
+def _rgb(node, name, default=(1.0, 1.0, 1.0)) -> tuple:
+    v = _input(node, name, default=default)
+    return tuple(min(max(float(x), 0.0), 1e6) if math.isfinite(float(x)) else 1.0 for x in tuple(v)[:3])
+
+
+def _unit(node, name, default) -> float:
+    x = float(_input(node, name, default=default))
+    return min(max(x, 0.0), 1.0) if math.isfinite(x) else float(default)
+
+
+def principled_layers(shader) -> PrincipledLayers:
+    """The Principled BSDF's coat (Weight, Roughness, IOR, Tint), sheen (Weight, Roughness,
+    Tint) and Specular Tint as GLOSSY shades them (core/layers.py); their values only (a link
+    into them is named by shader_graph). Cycles clamps the weights to >= 0, the roughnesses to
+    [0, 1], the coat IOR to >= 1 and the tints to >= 0."""
+    if shader.type != "BSDF_PRINCIPLED":
+        return PrincipledLayers()
+    coat_ior = float(_input(shader, "Coat IOR", default=1.5))
+    return PrincipledLayers(
+        coat_weight=_unit(shader, "Coat Weight", 0.0), coat_roughness=_unit(shader, "Coat Roughness", 0.03),
+        coat_ior=max(coat_ior, 1.0) if math.isfinite(coat_ior) else 1.5, coat_tint=_rgb(shader, "Coat Tint"),
+        sheen_weight=_unit(shader, "Sheen Weight", 0.0), sheen_roughness=_unit(shader, "Sheen Roughness", 0.5),
+        sheen_tint=_rgb(shader, "Sheen Tint"), specular_tint=_rgb(shader, "Specular Tint"))
+
+
+# Principled inputs hdribl does not model, named when they differ from the value that turns
+# them off (their links are named by shader_graph)
+_UNMODELLED = (("Subsurface Weight", 0.0, "subsurface"), ("Anisotropic", 0.0, "anisotropy"),
+               ("Thin Film Thickness", 0.0, "thin film"), ("Diffuse Roughness", 0.0, "Oren-Nayar diffuse roughness"))
+
+
+def principled_notes(shader, metal: float, layers: PrincipledLayers) -> tuple[str, ...]:
+    """What a Principled BSDF sets that GLOSSY does not model, one phrase each: subsurface,
+    anisotropy, thin film, diffuse roughness, partial alpha (Cycles' transparency; hdribl clips
+    a graph's alpha only), a partial transmission weight, and a metal's Specular Tint (Cycles'
+    F82 tint)."""
+    notes = []
+    for name, off, what in _UNMODELLED:
+        sock = shader.inputs.get(name)
+        if sock is not None and not sock.is_linked and float(sock.default_value) != off:
+            notes.append(f"{name} {float(sock.default_value):g}: {what} not modelled")
+    alpha = shader.inputs.get("Alpha")
+    if alpha is not None and not alpha.is_linked and float(alpha.default_value) < 1.0:
+        notes.append(f"Alpha {float(alpha.default_value):g}: partial alpha not modelled (opaque)")
+    tw = float(_input(shader, "Transmission Weight", "Transmission", default=0.0))
+    if 0.0 < tw < 0.5:
+        notes.append(f"Transmission Weight {tw:g}: partial transmission not modelled (opaque)")
+    if metal > 0.0 and layers.tinted:
+        notes.append("Specular Tint on metal: F82 tint not modelled")
+    return tuple(notes)
+
+
 def glossy_node_notes(shader) -> tuple[str, ...]:
     """What a rough Glossy BSDF node has that GLOSSY does not model: anisotropy, and a
     distribution other than GGX (GLOSSY is multiple-scattering GGX)."""
@@ -104,8 +158,8 @@ def glossy_node_notes(shader) -> tuple[str, ...]:
 
 def derived_material(mat) -> MaterialData:
     """A plausible BRDF from the material's nodes, for materials whose ``hdribl.brdf`` was
-    never set: Principled BSDF metallic at roughness 0 -> MIRROR, transmission -> GLASS, coat ->
-    PORCELAIN, else GLOSSY (its roughness, metallic, Specular IOR Level and IOR: a GGX layer
+    never set: Principled BSDF transmission -> GLASS, sheen, coat or a specular tint -> GLOSSY with
+    its layers (core/layers.py), metallic at roughness 0 -> MIRROR, else GLOSSY (its roughness, metallic, Specular IOR Level and IOR: a GGX layer
     over the diffuse base colour, or a metal), DIFFUSE when it has neither metallic nor a
     specular level; Glossy/Glass/Diffuse BSDF nodes map directly. A roughness or metallic
     texture makes it GLOSSY (the BRDF that reads them per pixel).
@@ -153,13 +207,19 @@ def derived_material(mat) -> MaterialData:
         if "alpha" in names:
             extra["alpha_threshold"] = min(max(compat.alpha_clip_threshold(mat), 0.0), 1.0)
         per_pixel = "roughness" in names or "metallic" in names
-        if metal >= 0.5 and rough == 0.0 and not per_pixel:
-            return MaterialData("MIRROR", color, ior, **extra)
+        layers = principled_layers(shader)
+        if spec == 0.0:  # no dielectric layer to tint
+            layers = replace(layers, specular_tint=(1.0, 1.0, 1.0))
+        if metal >= 0.5 and rough == 0.0 and not per_pixel and not layers.any:
+            return MaterialData("MIRROR", color, ior, **dict(extra, ignored=tuple(extra["ignored"]) + principled_notes(shader, metal, layers)))
         if _input(shader, "Transmission Weight", "Transmission", default=0.0) >= 0.5:
             return MaterialData("GLASS", color, ior, glass_roughness=rough, **_only_glossy_reads(extra, "GLASS"))
-        if _input(shader, "Coat Weight", default=0.0) >= 0.5:
-            return MaterialData("PORCELAIN", color, float(_input(shader, "Coat IOR", default=1.5)),
-                                **_only_glossy_reads(extra, "PORCELAIN"))
+        extra["ignored"] = tuple(extra["ignored"]) + principled_notes(shader, metal, layers)
+        if layers.any:
+            # sheen, coat or specular tint: GLOSSY with its layers (core/layers.py), at any
+            # metallic and roughness (GLOSSY at roughness 0 is the mirror)
+            return MaterialData("GLOSSY", color, ior, roughness=rough, metallic=metal, specular=spec,
+                                layers=layers, **extra)
         if metal == 0.0 and spec == 0.0 and not per_pixel:
             return MaterialData("DIFFUSE", color, ior, **extra)
         # a GGX specular layer (split sum, core/ggx.py) over the diffuse base, or a metal

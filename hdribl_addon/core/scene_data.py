@@ -63,6 +63,9 @@ class MaterialData:
     emission_color: tuple[float, float, float] = (0.0, 0.0, 0.0)
     emission_strength: float = 0.0
     alpha_threshold: float = 0.5  # alpha clip: fragments with alpha below it are not drawn
+    # GLOSSY: the Principled layers on top of (or in) its base, core/layers.py PrincipledLayers
+    # (sheen, coat, specular tint); None: none, the variant compiles no layer code
+    layers: object = None
     # what the material translator could not follow (bridge/materials.py derived_material), one phrase each
     ignored: tuple[str, ...] = field(default=(), compare=False)
 

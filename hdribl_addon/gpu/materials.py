@@ -23,6 +23,7 @@ import numpy as np
 
 from ..core import ggx_fit
 from ..core import glass as core_glass
+from ..core import layers as core_layers
 from ..core.ggx import ROUGHNESS_LEVELS
 from ..core import nodegraph as ng
 from ..core.scene_data import NO_MATERIAL, MaterialData
@@ -138,6 +139,30 @@ def _next_slot(samplers: tuple) -> int:
 
 
 MATERIAL_BLOCK = "struct MaterialBlock {\n  vec4 emission;\n  vec4 misc;\n  vec4 g[%d];\n};\n"
+# with Principled layers (layered): their four rows between misc and the graph's (layers.glsl)
+LAYERED_BLOCK = "struct MaterialBlock {\n  vec4 emission;\n  vec4 misc;\n  vec4 layer[4];\n  vec4 g[%d];\n};\n"
+
+
+def layered(material: MaterialData):
+    """The material's Principled layers (core/layers.py) when GLOSSY shades any, else None."""
+    lay = material.layers
+    return lay if material.brdf == "GLOSSY" and lay is not None and lay.any else None
+
+
+def layer_defines(material: MaterialData) -> list:
+    """PRINCIPLED_LAYERS and one define per layer in use (shaders/material/layers.glsl)."""
+    lay = layered(material)
+    if lay is None:
+        return []
+    return [("PRINCIPLED_LAYERS", 1)] + [(f"LAYER_{k}", 1) for k, on in
+                                         (("COAT", lay.coat), ("SHEEN", lay.sheen), ("SPEC_TINT", lay.tinted)) if on]
+
+
+def sheen_table_source() -> str:
+    """shaders/material/layers.glsl's SHEEN_E: core/layers.py sheen_albedo_table, row-major."""
+    t = core_layers.sheen_albedo_table()
+    vals = ", ".join(f"{float(x):.7g}" for x in np.clip(t, 0.0, 1.0).ravel())
+    return f"#define SHEEN_SIZE {t.shape[0]}\nconst float SHEEN_E[{t.size}] = float[]({vals});\n"
 
 
 def _graph(material: MaterialData):
@@ -152,12 +177,15 @@ def material_block(material: MaterialData) -> np.ndarray | None:
     graph's constants, one vec4 row each (core/nodegraph.py NodeGraph.const_block; one zero row
     without a graph)."""
     graph = _graph(material)
-    if graph is None and not material.has_emission:
+    lay = layered(material)
+    if graph is None and not material.has_emission and lay is None:
         return None
     k = float(material.emission_strength) if material.has_emission else 0.0
     emission = (k, k, k) if material.has_input("emission") else tuple(k * c for c in material.emission_color)
     head = np.array([*emission, 0.0, material.alpha_threshold, 0.0, 0.0, 0.0], np.float32)
     rows = graph.const_block() if graph is not None else np.zeros((1, 4), np.float32)
+    if lay is not None:
+        rows = np.concatenate([lay.rows(), rows])
     return np.concatenate([head, rows.ravel()])
 
 
@@ -189,7 +217,8 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
     graph = _graph(material)
     prog = graph_glsl.program(graph) if graph is not None else None
     names = set(prog.outputs) if prog is not None else set()
-    block = not holdout and (prog is not None or material.has_emission)
+    lay = layered(material)
+    block = not holdout and (prog is not None or material.has_emission or lay is not None)
     push = (("MAT4", "viewproj"),)
     if not holdout:
         push += (("VEC4", "cam_pos"),) + (() if "color" in names or material.shadow_catcher else (("VEC4", "color"),))
@@ -213,6 +242,9 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         defines += ggx_fit.glsl_defines()
     if glossy and glossy_skips_level0(material):
         defines.append(("GGX_NO_LEVEL0", 1))
+    defines += layer_defines(material)
+    if lay is not None and lay.sheen:
+        sl.register_source("sheen_table.glsl", sheen_table_source())
     if prog is not None:
         samplers += tuple((_next_slot(samplers) + k, "FLOAT_2D", f"img{k}") for k in range(prog.images))
         defines += [(f"GRAPH_{n.upper()}", 1) for n in prog.outputs]
@@ -259,7 +291,8 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())
         + (("ggx.glsl",) if glossy else ()) + (("ggx_fit.glsl",) if fit else ())
         + ("material_params.glsl", "surface_inputs.glsl") + graph_sources
-        + (("ao_common.glsl",) if ao else ()) + ("ao.glsl", "brdf.glsl")
+        + (("ao_common.glsl",) if ao else ()) + ("ao.glsl",)
+        + (("sheen_table.glsl",) if lay is not None and lay.sheen else ()) + ("layers.glsl", "brdf.glsl")
         + (("glass_two.glsl",) if two else ()) + (("shadow.glsl",) if lit else ()) + ("mesh_frag.glsl",),
         vertex=("mesh_vert.glsl",),
         vertex_in=vertex_in,
@@ -267,7 +300,8 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         samplers=samplers,
         push=push,
         defines=tuple(defines) + (probe_gpu.GLOSSY_DEFINES if glossy else ()) + tuple(probe_defines),
-        typedef=OBJECT_BLOCK + (MATERIAL_BLOCK % (prog.const_rows if prog is not None else 1) if block else "")
+        typedef=OBJECT_BLOCK + ((LAYERED_BLOCK if lay is not None else MATERIAL_BLOCK)
+                                % (prog.const_rows if prog is not None else 1) if block else "")
         + (shadows.LIGHT_BLOCK if lit else ""),
         uniform_bufs=((0, "ObjectBlock", "obj"),) + (((1, "MaterialBlock", "mblock"),) if block else ())
         + ((shadows.LIGHT_UBO,) if lit else ()),
@@ -286,11 +320,13 @@ def glossy_roughness(material: MaterialData) -> tuple[float, ...]:
     the CPU); rough GLASS (glass_roughness > 0, GLASS_ROUGH) its reflection's and its
     transmission's (glass_lookup_roughness)."""
     if material.brdf in NEEDS_GLOSSY:
+        lay = layered(material)
+        coat = (float(min(max(lay.coat_roughness, 0.0), 1.0)),) if lay is not None and lay.coat else ()
         if material.has_input("roughness"):
             return tuple(ROUGHNESS_LEVELS)
         if glossy_fit(material):
-            return ggx_fit.lookup_roughness(material.roughness)
-        return (float(material.roughness),)
+            return tuple(ggx_fit.lookup_roughness(material.roughness)) + coat
+        return (float(material.roughness),) + coat
     if material.brdf == "GLASS" and material.glass_roughness > 0.0:
         return float(material.glass_roughness), glass_lookup_roughness(material)
     return ()

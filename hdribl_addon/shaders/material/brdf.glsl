@@ -124,17 +124,22 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
    * Principled layers the same way). core/ggx.py glossy is the fp64 statement. */
   float rough = clamp(SURFACE_ROUGHNESS, 0.0, 1.0); /* MAT_ROUGHNESS, or its texture */
   float metal = clamp(SURFACE_METALLIC, 0.0, 1.0);  /* MAT_METALLIC, or its texture */
+#ifdef PRINCIPLED_LAYERS
+  principled_layers(v, n, cos_i); /* sheen and coat above the base (layers.glsl) */
+#endif
   float fd = (MAT_IOR - 1.0) / (MAT_IOR + 1.0);
   fd = fd * fd * 2.0 * MAT_SPECULAR;
   vec2 ab = ggx_dfg(cos_i, rough);
-  vec3 spec_d = ggx_albedo(vec3(fd), ab);
+  vec3 spec_d = ggx_albedo(DIELECTRIC_F0(fd), ab); /* x Specular Tint (layers.glsl) */
   vec3 spec = mix(spec_d, ggx_albedo(albedo, ab), metal);
-  vec3 base = (1.0 - metal) * (1.0 - spec_d) * albedo * ao_irradiance(n, albedo) * (1.0 / M_PI);
+  vec3 base = (1.0 - metal) * SPEC_BELOW(spec_d) * albedo * ao_irradiance(n, albedo) * (1.0 / M_PI);
+  /* LAYERS_OVER: the layers' radiance plus their weight times the base's (the identity
+   * without layers, layers.glsl) */
 #ifdef GLOSSY_FIT
   /* rough surfaces: the fitted two-lookup lobe (ggx_fit.glsl, core/ggx_fit.py) */
-  return spec * (glossy_fit_radiance(v, n, rough) * ao_specular(cos_i, rough)) + base;
+  return LAYERS_OVER(spec * (glossy_fit_radiance(v, n, rough) * ao_specular(cos_i, rough)) + base);
 #else
-  return spec * (ggx_prefiltered(reflect(v, n), rough) * ao_specular(cos_i, rough)) + base;
+  return LAYERS_OVER(spec * (ggx_prefiltered(reflect(v, n), rough) * ao_specular(cos_i, rough)) + base);
 #endif
 #elif defined(BRDF_DIFFUSE)
   /* Lambert: albedo E(n) / pi; the report indexes its irradiance (diffuse convolution) map

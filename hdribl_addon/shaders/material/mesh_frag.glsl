@@ -84,13 +84,13 @@ void main()
   vec3 radiance = shade(v, n, inside, albedo);
 #ifdef DIRECT_LIGHTS
   /* the probe's lights and the Sun lamps, shadowed (shadow.glsl) */
-  radiance += direct_lights(v, n, normalize(inside ? -ng : ng), albedo);
+  radiance += LAYERS_BELOW(direct_lights(v, n, normalize(inside ? -ng : ng), albedo)); /* layers.glsl */
 #endif
 #ifdef EMISSION
 #ifdef GRAPH_EMISSION
-  radiance += g_emission * mblock.emission.rgb;
+  radiance += LAYERS_BELOW(g_emission * mblock.emission.rgb);
 #else
-  radiance += mblock.emission.rgb;
+  radiance += LAYERS_BELOW(mblock.emission.rgb);
 #endif
 #endif
   out_color = vec4(radiance, 1.0);

@@ -165,8 +165,8 @@ vec3 direct_response(vec3 v, vec3 n, int i, vec3 albedo)
   float fd = (MAT_IOR - 1.0) / (MAT_IOR + 1.0);
   fd = fd * fd * 2.0 * MAT_SPECULAR;
   vec2 ab = ggx_dfg(cos_i, rough);
-  vec3 spec_d = ggx_albedo(vec3(fd), ab);
-  vec3 base = (1.0 - metal) * (1.0 - spec_d) * albedo * (e * (1.0 / M_PI));
+  vec3 spec_d = ggx_albedo(DIELECTRIC_F0(fd), ab); /* x Specular Tint (layers.glsl) */
+  vec3 base = (1.0 - metal) * SPEC_BELOW(spec_d) * albedo * (e * (1.0 / M_PI));
   /* analytic GGX of the light (core/shadows.py ggx_direct), the lobe widened by the disc */
   vec3 wo = -v;
   vec3 h = normalize(wo + l);
@@ -184,7 +184,7 @@ vec3 direct_response(vec3 v, vec3 n, int i, vec3 albedo)
   float G2 = 1.0 / (1.0 + lv + ll);
   float m = 1.0 - vh;
   float m5 = m * m * m * m * m;
-  vec3 f0 = mix(vec3(fd), albedo, metal);
+  vec3 f0 = mix(DIELECTRIC_F0(fd), albedo, metal);
   vec3 F = f0 + (1.0 - f0) * m5;
   /* multiple scattering as the probe's layer has it (ggx_albedo; Turquin 2019 applies the same
    * 1 + F0 (1 - E) / E to a light's single-scattering lobe) */

@@ -1,0 +1,88 @@
+/* Principled layers over GLOSSY's base (issue 27): sheen, coat, specular tint. fp64 statement:
+ * core/layers.py (layered); Cycles' layering: svm_closure.h (each layer scales those below by
+ * one minus the largest channel of its albedo).
+ *
+ * Every mesh variant includes this file; without PRINCIPLED_LAYERS (gpu/materials.py
+ * layer_defines) its hooks are the identity, so other materials compile what they did:
+ *   LAYERS_OVER(x)      brdf.glsl GLOSSY's radiance x under the layers (top + w x)
+ *   LAYERS_BELOW(x)     mesh_frag.glsl: emission and the direct lights, scaled by w
+ *   DIELECTRIC_F0(fd)   the dielectric F0 (x specular tint)
+ *   SPEC_BELOW(spec_d)  the base's weight under the dielectric layer
+ * The layer parameters: MaterialBlock rows layer[0..3] (core/layers.py PrincipledLayers.rows). */
+
+#ifdef PRINCIPLED_LAYERS
+#define LAYER_COAT_WEIGHT mblock.layer[0].x
+#define LAYER_COAT_ROUGHNESS mblock.layer[0].y
+#define LAYER_COAT_IOR mblock.layer[0].z
+#define LAYER_SHEEN_WEIGHT mblock.layer[0].w
+#define LAYER_COAT_TINT mblock.layer[1].rgb
+#define LAYER_SHEEN_ROUGHNESS mblock.layer[1].w
+#define LAYER_SHEEN_TINT mblock.layer[2].rgb
+#define LAYER_SPECULAR_TINT mblock.layer[3].rgb
+
+vec3 layers_top = vec3(0.0);   /* the sheen's and the coat's radiance */
+vec3 layer_weight = vec3(1.0); /* what they leave for the base, its emission and the lights */
+
+float max3(vec3 c)
+{
+  return max(c.r, max(c.g, c.b));
+}
+
+#ifdef LAYER_SHEEN
+/* E_sh(n.v, roughness), SHEEN_SIZE^2 at texel centres (core/layers.py sheen_albedo_table,
+ * generated as SHEEN_E: sheen_table.glsl), bilinear, clamped at the borders (sheen_lookup). */
+float sheen_e(float nv, float roughness)
+{
+  vec2 xy = clamp(vec2(nv, roughness) * float(SHEEN_SIZE) - 0.5, vec2(0.0), vec2(float(SHEEN_SIZE - 1)));
+  ivec2 p = min(ivec2(floor(xy)), ivec2(SHEEN_SIZE - 2));
+  vec2 w = xy - vec2(p);
+  int i = p.y * SHEEN_SIZE + p.x;
+  float a = mix(SHEEN_E[i], SHEEN_E[i + 1], w.x);
+  float b = mix(SHEEN_E[i + SHEEN_SIZE], SHEEN_E[i + SHEEN_SIZE + 1], w.x);
+  return mix(a, b, w.y);
+}
+#endif
+
+/* The layers above the base at this fragment: sets layers_top and layer_weight (core/layers.py
+ * layered). v: eye -> surface, n: the shading normal on the eye's side (the coat's too: Coat
+ * Normal unlinked is the Normal input in Cycles). */
+void principled_layers(vec3 v, vec3 n, float cos_i)
+{
+  layers_top = vec3(0.0);
+  layer_weight = vec3(1.0);
+#ifdef LAYER_SHEEN
+  /* sheen s t E_sh lit by the irradiance (the broad lobe as a diffuse one) */
+  vec3 e = max(LAYER_SHEEN_WEIGHT, 0.0) * max(LAYER_SHEEN_TINT, vec3(0.0)) * sheen_e(cos_i, LAYER_SHEEN_ROUGHNESS);
+  layers_top += e * ao_irradiance(n, vec3(1.0)) * (1.0 / M_PI);
+  layer_weight *= clamp(1.0 - max3(e), 0.0, 1.0);
+#endif
+#ifdef LAYER_COAT
+  /* a dielectric GGX layer of F0 ((ior - 1) / (ior + 1))^2 (the split sum's albedo), then the
+   * tint as Beer's law through a unit-thickness coat along the refracted view ray */
+  float c = max(LAYER_COAT_WEIGHT, 0.0);
+  float rc = clamp(LAYER_COAT_ROUGHNESS, 0.0, 1.0);
+  float ior = max(LAYER_COAT_IOR, 1.0);
+  float f0 = (ior - 1.0) / (ior + 1.0);
+  vec3 ec = ggx_albedo(vec3(f0 * f0), ggx_dfg(cos_i, rc));
+  layers_top += layer_weight * c * ec * (ggx_prefiltered(reflect(v, n), rc) * ao_specular(cos_i, rc));
+  layer_weight *= clamp(1.0 - c * ec, 0.0, 1.0);
+  float cos_t = sqrt(max(1.0 - (1.0 - cos_i * cos_i) / (ior * ior), 1e-8));
+  layer_weight *= mix(vec3(1.0), pow(max(LAYER_COAT_TINT, vec3(0.0)), vec3(1.0 / cos_t)), c);
+#endif
+}
+
+#define LAYERS_OVER(x) (layers_top + layer_weight * (x))
+#define LAYERS_BELOW(x) (layer_weight * (x))
+#else
+#define LAYERS_OVER(x) (x)
+#define LAYERS_BELOW(x) (x)
+#endif
+
+#ifdef LAYER_SPEC_TINT
+/* Cycles' generalized Schlick: f0 = F0(ior) 2 level x Specular Tint, f90 = 1 */
+#define DIELECTRIC_F0(fd) (vec3(fd) * max(LAYER_SPECULAR_TINT, vec3(0.0)))
+#define SPEC_BELOW(spec_d) vec3(1.0 - max3(spec_d))
+#else
+#define DIELECTRIC_F0(fd) vec3(fd)
+#define SPEC_BELOW(spec_d) (1.0 - (spec_d))
+#endif
