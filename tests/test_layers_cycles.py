@@ -68,8 +68,7 @@ def renders(addon):
             ref = cr.render_cycles_reference(scene, SAMPLES, SIZE, SIZE).astype(np.float64)
             ours = _hdribl_render_plain(scene)
             sphere.data.materials[0] = layered_material(name + "_off", without_layer(name, inputs))
-            ref_off = cr.render_cycles_reference(scene, SAMPLES, SIZE, SIZE).astype(np.float64)
-            out[name] = (ours, ref, _hdribl_render_plain(scene), ref_off)
+            out[name] = (ours, ref, _hdribl_render_plain(scene))
     finally:
         if previous is not None:
             bpy.context.window.scene = previous
@@ -87,18 +86,118 @@ def test_layers_are_derived(addon):
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_layer_matches_cycles(renders, name):
-    ours, ref, ours_off, ref_off = renders[name]
+    ours, ref, ours_off = renders[name]
     assert np.isfinite(ours).all()
     rel, ratio, count = _errors(ours, ref)
-    rel_off, ratio_off, _ = _errors(ours_off, ref_off)
-    # what the layer changes in Cycles, and how much of it hdribl shows
-    m = _errors(ref_off, ref)[1]
+    rel_before, ratio_before, _ = _errors(ours_off, ref)  # the layer dropped, as before issue 27
     print(f"LAYER {name}: ratio {ratio:.4f}, median {np.median(rel):.4f}, p90 {np.percentile(rel, 90):.4f}; "
-          f"without the layer ratio {ratio_off:.4f}, median {np.median(rel_off):.4f}; Cycles off/on {m:.4f}")
+          f"layer dropped: ratio {ratio_before:.4f}, median {np.median(rel_before):.4f}")
     assert count > 2000
     lo, med = BOUNDS[name]
     assert abs(ratio - 1.0) <= lo
     assert np.median(rel) <= med
 
 
-BOUNDS = {k: (0.2, 0.5) for k in CASES}
+# (ratio, median) bounds, about 2x the measured error (Blender 5.0.1, Cycles 128 spp, Cycles'
+# noise ~1.5-2.5 % median here); the measurements: docs/measurements.md#principled-layers
+BOUNDS = {"coat": (0.04, 0.06), "coat_tint": (0.03, 0.07), "coat_metal": (0.03, 0.08),
+          "sheen": (0.18, 0.15), "specular_tint": (0.08, 0.08)}
+
+
+# --- the same layers through a glTF round trip ---------------------------------------------------
+
+# the glTF extensions carry: clearcoat (weight, roughness; its IOR is 1.5, no tint), sheen
+# (colour = tint, roughness; weight 1), specular (level and tint)
+GLTF_CASES = {
+    "coat": ("forest.exr", {"Base Color": (0.6, 0.1, 0.08, 1.0), "Roughness": 0.5, "Coat Weight": 1.0,
+                            "Coat Roughness": 0.05}),
+    "sheen": CASES["sheen"],
+    "specular_tint": CASES["specular_tint"],
+}
+
+
+def _export(mat, path: str) -> None:
+    src = cr._new_empty_scene("hdribl_layers_gltf_source")
+    obj = bpy.data.objects.new("hdribl_layers_gltf_asset", cr._uv_sphere_mesh("hdribl_layers_gltf_mesh"))
+    obj.data.materials.append(mat)
+    src.collection.objects.link(obj)
+    for sc in bpy.data.scenes:  # the exporter reads every view layer's selection (test_assets_cycles.py)
+        for vl in sc.view_layers:
+            for o in sc.objects:
+                o.select_set(o == obj, view_layer=vl)
+    bpy.context.window.scene = src
+    assert "FINISHED" in bpy.ops.export_scene.gltf(filepath=path, export_format="GLB", use_selection=True,
+                                                   use_active_scene=True)
+
+
+@pytest.fixture(scope="module")
+def gltf_renders(renders, tmp_path_factory):
+    """(hdribl render of the imported asset, the Cycles reference of the source material on the
+    same sphere (renders: the exported mesh is that sphere), imported and source MaterialData)."""
+    previous = bpy.context.window.scene if bpy.context.window else None
+    out = {}
+    try:
+        for name, (hdri, inputs) in GLTF_CASES.items():
+            path = str(tmp_path_factory.mktemp("layers_gltf") / f"{name}.glb")
+            source = layered_material(f"gltf_{name}", inputs)
+            _export(source, path)
+            scene = cr.make_sphere_world_scene(cr.bundled_hdri(hdri), "DIFFUSE", SIZE, SIZE, name="hdribl_layers_gltf")
+            for o in [o for o in scene.objects if o.type == "MESH"]:
+                bpy.data.objects.remove(o)
+            bpy.context.window.scene = scene
+            assert "FINISHED" in bpy.ops.import_scene.gltf(filepath=path)
+            obj, = [o for o in scene.objects if o.type == "MESH"]
+            obj.location, obj.rotation_euler, obj.scale = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
+            scene.world.hdribl.irradiance = "CONVOLUTION"
+            data = bridge.material_data(obj.active_material)
+            ref = renders[name][1] if name != "coat" else cr.render_cycles_reference(scene, SAMPLES, SIZE, SIZE)
+            out[name] = (_hdribl_render_plain(scene), np.asarray(ref, np.float64), data, bridge.material_data(source))
+    finally:
+        if previous is not None:
+            bpy.context.window.scene = previous
+    return out
+
+
+@pytest.mark.parametrize("name", list(GLTF_CASES))
+def test_gltf_layers_round_trip(gltf_renders, name):
+    ours, ref, data, source = gltf_renders[name]
+    assert data.brdf == "GLOSSY" and data.ignored == (), data.ignored
+    a, b = data.layers, source.layers
+    for f in ("coat_weight", "coat_roughness", "sheen_weight", "sheen_roughness"):
+        assert getattr(a, f) == pytest.approx(getattr(b, f), abs=1e-3), f
+    assert a.sheen_tint == pytest.approx(b.sheen_tint, abs=2e-3)
+    # the importer may move the level into the tint (level 1, tint k -> level 0.5, tint 2 k): the
+    # same F0 = F0(ior) 2 level k
+    assert np.multiply(a.specular_tint, data.specular) == pytest.approx(np.multiply(b.specular_tint, source.specular),
+                                                                        abs=2e-3)
+    assert np.isfinite(ours).all()
+    rel, ratio, count = _errors(ours, ref)
+    print(f"GLTF LAYER {name}: ratio {ratio:.4f}, median {np.median(rel):.4f}, p90 {np.percentile(rel, 90):.4f}")
+    assert count > 2000
+    lo, med = BOUNDS[name]
+    assert abs(ratio - 1.0) <= lo
+    assert np.median(rel) <= med
+
+
+def test_layers_off_are_the_identical_image(addon, monkeypatch):
+    """A plain Principled material (no layer) renders the image it rendered before the layers:
+    its variant compiles no layer code (no PRINCIPLED_LAYERS, no layer rows), and the layer
+    hooks at their neutral values (every layer compiled, weights 0, tints white) are the
+    identity to the bit."""
+    from hdribl_addon.core.layers import PrincipledLayers
+    from hdribl_addon.gpu import materials as gm
+
+    hdri, inputs = CASES["specular_tint"]
+    scene, sphere = sphere_scene(hdri, layered_material("plain", without_layer("specular_tint", inputs)))
+    data = bridge.material_data(sphere.active_material)
+    assert data.brdf == "GLOSSY" and data.layers is None
+    spec = gm.mesh_spec(data)
+    assert not any(k.startswith(("PRINCIPLED", "LAYER")) for k, _v in spec.defines) and "layer[" not in spec.typedef
+    plain = _hdribl_render_plain(scene)
+    neutral = PrincipledLayers()
+    monkeypatch.setattr(gm, "layered", lambda m: neutral if m.brdf == "GLOSSY" else None)
+    monkeypatch.setattr(gm, "layer_defines", lambda m: [("PRINCIPLED_LAYERS", 1), ("LAYER_COAT", 1), ("LAYER_SHEEN", 1),
+                                                        ("LAYER_SPEC_TINT", 1)] if m.brdf == "GLOSSY" else [])
+    assert "LAYER_COAT" in dict(gm.mesh_spec(data).defines)
+    hooked = _hdribl_render_plain(scene)
+    assert np.isfinite(plain).all() and np.array_equal(plain, hooked)

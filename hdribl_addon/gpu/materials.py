@@ -242,8 +242,10 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         defines += ggx_fit.glsl_defines()
     if glossy and glossy_skips_level0(material):
         defines.append(("GGX_NO_LEVEL0", 1))
-    defines += layer_defines(material)
-    if lay is not None and lay.sheen:
+    ldefs = layer_defines(material)
+    sheen = ("LAYER_SHEEN", 1) in ldefs
+    defines += ldefs
+    if sheen:
         sl.register_source("sheen_table.glsl", sheen_table_source())
     if prog is not None:
         samplers += tuple((_next_slot(samplers) + k, "FLOAT_2D", f"img{k}") for k in range(prog.images))
@@ -292,7 +294,7 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         + (("ggx.glsl",) if glossy else ()) + (("ggx_fit.glsl",) if fit else ())
         + ("material_params.glsl", "surface_inputs.glsl") + graph_sources
         + (("ao_common.glsl",) if ao else ()) + ("ao.glsl",)
-        + (("sheen_table.glsl",) if lay is not None and lay.sheen else ()) + ("layers.glsl", "brdf.glsl")
+        + (("sheen_table.glsl",) if sheen else ()) + ("layers.glsl", "brdf.glsl")
         + (("glass_two.glsl",) if two else ()) + (("shadow.glsl",) if lit else ()) + ("mesh_frag.glsl",),
         vertex=("mesh_vert.glsl",),
         vertex_in=vertex_in,
