@@ -361,6 +361,7 @@ GLASS_MODELS = (
     ("TWO_INTERFACE", "Two Interfaces",
      "Refract into the mesh and out through its back faces (a back-face pass, Wyman 2005), with Fresnel's term and total internal reflection at both surfaces"),
     ("SINGLE", "Single Interface", "The report's model: one refraction at the visible surface, looked up in the probe directly (cheaper; a thin shell)"),
+    ("THIN", "Thin Walled", "A pane of no thickness: reflection and transmission through two parallel interfaces, seen straight through (what Two Interfaces does on an open mesh)"),
 )
 
 

@@ -140,7 +140,8 @@ def mesh_arrays(mesh, key: str, version: int, requests: tuple = ()) -> MeshData:
     data = MeshData(key, version, np.ascontiguousarray(pos), np.ascontiguousarray(nor), ranges,
                     uvs=uvs.get(""),
                     requests=tuple(requests), uv_layers=layers, tangents=tangents, attributes=attrs,
-                    orientation=culling.closed_orientation(co.reshape(-1, 3), verts.reshape(-1, 3)))
+                    orientation=culling.closed_orientation(co.reshape(-1, 3), verts.reshape(-1, 3)),
+                    open_surface=culling.has_open_edges(verts.reshape(-1, 3)))
     _EXTRACTED.put(digest, data)
     return data
 

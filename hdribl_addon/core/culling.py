@@ -74,6 +74,19 @@ def closed_orientation(points: np.ndarray, tris: np.ndarray) -> int:
     return -1 if np.all(vol < 0) else 0
 
 
+def has_open_edges(tris: np.ndarray) -> bool:
+    """Whether the triangles (vertex indices (n, 3)) leave an edge with one triangle only: an
+    open surface (a plane, a car window), whose glass is thin-walled (core/glass.py
+    thin_walled). False above MAX_TRIANGLES (not classified: glass keeps its model)."""
+    t = np.asarray(tris, np.int64).reshape(-1, 3)
+    if len(t) == 0 or len(t) > MAX_TRIANGLES:
+        return False
+    a, b = t.ravel(), np.roll(t, -1, axis=1).ravel()
+    n = int(t.max()) + 1
+    _keys, counts = np.unique(np.minimum(a, b) * n + np.maximum(a, b), return_counts=True)
+    return bool(np.any(counts == 1))
+
+
 def _near_radius(projection: np.ndarray) -> float:
     """Radius about the eye of a sphere holding the perspective frustum's near rectangle. For
     an OpenGL projection P: near n = P23 / (P22 - 1), half extents n (1 + |P02|) / |P00| and

@@ -77,6 +77,21 @@ def transmission_roughness(roughness, ior, two_interface: bool = True):
     return np.clip(np.sqrt(np.minimum(k, 1.0)) * _f64(roughness), 0.0, 1.0)[()]
 
 
+def thin_walled(v, n, color, ior, radiance, exact: bool = False, transmitted=None):
+    """Thin-walled glass (an open surface: a window pane of no thickness, glTF's default for
+    transmission): radiance towards the eye (..., 3) for eye rays v on a surface of normal n
+    (the eye's side). The light passes two parallel interfaces without a net bend; summing the
+    pane's internal reflections (incoherently, F at the incidence angle at both interfaces,
+    Stokes 1862) gives R = F + F (1 − F)² / (1 − F²) = 2F / (1 + F) and T = (1 − F)² / (1 − F²)
+    = (1 − F) / (1 + F), R + T = 1; the colour tints the transmission once (Cycles' Principled
+    tints each interface by its square root):  L = R L(reflect(v, n)) + T color L(v).
+    ``transmitted``: what the transmitted lookup reads (rough glass), default ``radiance``."""
+    v, n = _f64(v), _f64(n)
+    through = radiance if transmitted is None else transmitted
+    f = brdf.fresnel_term(brdf.cos_incident(v, n), 1.0, ior, exact)[..., None]
+    return 2.0 * f / (1.0 + f) * radiance(fresnel.reflect(v, n)) + (1.0 - f) / (1.0 + f) * _f64(color) * through(v)
+
+
 def back_face_distance(b, eye, orthographic: bool = False):
     """What the back-face pass stores for a back-face point b (..., 3): its distance |b - eye|
     from the eye (perspective), or b.k along the unit view direction k = ``eye``

@@ -129,6 +129,8 @@ class MeshData:
 
     # core/culling.py closed_orientation: +1 / -1 closed (outward / inward), 0 open (never culled)
     orientation: int = 0
+    # core/culling.py has_open_edges: an open surface (its two-interface glass is thin-walled)
+    open_surface: bool = False
 
     def slot_attributes(self, slot: int, first: int, count: int) -> dict:
         """The extra vertex attributes of one material range by attribute name (gpu/materials.py

@@ -120,7 +120,23 @@ def glass_lookup_roughness(material: MaterialData) -> float:
     """The roughness of rough glass's transmitted lookups (core/glass.py
     transmission_roughness; params.w of its shader)."""
     return float(core_glass.transmission_roughness(material.glass_roughness, material.ior,
-                                                   two_interface_glass(material)))
+                                                   two_interface_glass(material) or thin_glass(material)))
+
+
+def on_mesh(material: MaterialData, open_surface: bool) -> MaterialData:
+    """The material as drawn on a mesh (Pipeline._draw_list): two-interface glass on an open
+    surface (core/culling.py has_open_edges: no back faces to leave through) is thin-walled
+    (glass_model THIN, core/glass.py thin_walled); every other material as it is."""
+    if open_surface and material.brdf == "GLASS" and material.glass_model == "TWO_INTERFACE":
+        from dataclasses import replace
+
+        return replace(material, glass_model="THIN")
+    return material
+
+
+def thin_glass(material: MaterialData) -> bool:
+    """Whether the material is thin-walled glass (GLASS_THIN, shaders/material/glass_thin.glsl)."""
+    return material.brdf == "GLASS" and material.glass_model == "THIN"
 
 
 def two_interface_glass(material: MaterialData) -> bool:
@@ -235,6 +251,9 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
     defines = [(f"BRDF_{material.brdf}", 1)]
     if two:
         defines += [("GLASS_TWO_INTERFACE", 1), ("GLASS_EXIT_STEPS", core_glass.EXIT_STEPS)]
+    thin = thin_glass(material)
+    if thin:
+        defines.append(("GLASS_THIN", 1))
     if glossy and material.brdf == "GLASS":
         defines.append(("GLASS_ROUGH", 1))
     fit = glossy_fit(material)
@@ -295,7 +314,7 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         + ("material_params.glsl", "surface_inputs.glsl") + graph_sources
         + (("ao_common.glsl",) if ao else ()) + ("ao.glsl",)
         + (("sheen_table.glsl",) if sheen else ()) + ("layers.glsl", "brdf.glsl")
-        + (("glass_two.glsl",) if two else ()) + (("shadow.glsl",) if lit else ()) + ("mesh_frag.glsl",),
+        + (("glass_two.glsl",) if two else ()) + (("glass_thin.glsl",) if thin else ()) + (("shadow.glsl",) if lit else ()) + ("mesh_frag.glsl",),
         vertex=("mesh_vert.glsl",),
         vertex_in=vertex_in,
         varyings=varyings,

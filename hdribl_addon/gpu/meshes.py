@@ -46,6 +46,7 @@ class MeshBatches:
         self.version = mesh.version
         self.arrays = mesh.positions  # the arrays these batches were made from (Pipeline._sync_meshes)
         self.orientation = int(mesh.orientation)  # core/culling.py: closed meshes may be culled
+        self.open_surface = bool(mesh.open_surface)  # its two-interface glass is thin-walled
         n = len(mesh.positions)
         self.bbox = ((mesh.positions.min(0), mesh.positions.max(0)) if n else (np.zeros(3), np.zeros(3)))
         self.ranges = []

@@ -311,7 +311,7 @@ class Pipeline:
                     elif mat.has_input("normal") and mat.graph.tangent_map is not None \
                             and slot not in batches.tangent_slots:
                         mat = mat.without_textures(normal_only=True)
-                    draws.append((inst, batch, mat, cull))
+                    draws.append((inst, batch, mats.on_mesh(mat, batches.open_surface), cull))
         return draws
 
     @staticmethod

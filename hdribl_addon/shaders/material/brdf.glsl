@@ -76,6 +76,9 @@ vec3 glass_radiance(vec3 d, bool transmitted)
 #ifdef GLASS_TWO_INTERFACE
 vec3 glass_two_interface(vec3 v, vec3 n, bool inside, vec3 albedo); /* glass_two.glsl, after this file */
 #endif
+#ifdef GLASS_THIN
+vec3 glass_thin(vec3 v, vec3 n, vec3 albedo); /* glass_thin.glsl, after this file */
+#endif
 
 /* the GLOSSY layer's roughness and metallic: the material's, unless a texture gives them
  * (surface_inputs.glsl defines these first then) */
@@ -97,7 +100,10 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
    * Fresnel's term, L = F L(r) + (1 - F) color L(t). Single interface: t = refract(v, n,
    * n1/n2) indexes the probe directly. Seen from inside, n1 = ior and n2 = 1; under total
    * internal reflection GLSL's refract() returns 0 and F = 1 (core/brdf.py glass). */
-#ifdef GLASS_TWO_INTERFACE
+#if defined(GLASS_THIN)
+  /* an open surface: a thin-walled pane, both sides alike (glass_thin.glsl) */
+  return glass_thin(v, n, albedo);
+#elif defined(GLASS_TWO_INTERFACE)
   /* in through this surface, out through a back face; seen from inside, this single
    * interface with the same lookups (a shader runs both sides of a branch: glass_two.glsl) */
   return glass_two_interface(v, n, inside, albedo);
