@@ -62,6 +62,15 @@ def action_fcurves(action) -> list:
     return list(action.fcurves)
 
 
+def blended_render_method(material) -> bool:
+    """Whether the material asks to be drawn blended: ``Material.surface_render_method``
+    'BLENDED' (4.2+; 'DITHERED' is the default), else the legacy ``blend_method`` 'BLEND'."""
+    method = getattr(material, "surface_render_method", None)
+    if method is not None:
+        return method == "BLENDED"
+    return getattr(material, "blend_method", "OPAQUE") == "BLEND"
+
+
 def alpha_clip_threshold(material) -> float:
     """The material's alpha-clip threshold: ``Material.alpha_threshold`` (the legacy
     blend-mode setting, still on 4.5 and 5.0), 0.5 where a version lacks it."""

@@ -124,23 +124,34 @@ _UNMODELLED = (("Subsurface Weight", 0.0, "subsurface"), ("Anisotropic", 0.0, "a
 
 def principled_notes(shader, metal: float, layers: PrincipledLayers) -> tuple[str, ...]:
     """What a Principled BSDF sets that GLOSSY does not model, one phrase each: subsurface,
-    anisotropy, thin film, diffuse roughness, partial alpha (Cycles' transparency; hdribl clips
-    a graph's alpha only), a partial transmission weight, and a metal's Specular Tint (Cycles'
-    F82 tint)."""
+    anisotropy, thin film, diffuse roughness, a partial transmission weight, and a metal's
+    Specular Tint (Cycles' F82 tint)."""
     notes = []
     for name, off, what in _UNMODELLED:
         sock = shader.inputs.get(name)
         if sock is not None and not sock.is_linked and float(sock.default_value) != off:
             notes.append(f"{name} {float(sock.default_value):g}: {what} not modelled")
-    alpha = shader.inputs.get("Alpha")
-    if alpha is not None and not alpha.is_linked and float(alpha.default_value) < 1.0:
-        notes.append(f"Alpha {float(alpha.default_value):g}: partial alpha not modelled (opaque)")
     tw = float(_input(shader, "Transmission Weight", "Transmission", default=0.0))
     if 0.0 < tw < 0.5:
         notes.append(f"Transmission Weight {tw:g}: partial transmission not modelled (opaque)")
     if metal > 0.0 and layers.tinted:
         notes.append("Specular Tint on metal: F82 tint not modelled")
     return tuple(notes)
+
+
+def alpha_mode(mat, shader, names, consts) -> dict:
+    """The MaterialData fields of the Principled Alpha (Cycles: transparency, always). An alpha
+    below 1 that is one value (unlinked, or a graph that folds to one) is blended
+    (gpu/blend_pass.py). An alpha graph is clipped at the material's threshold, as the glTF
+    importer's MASK cutoff and EEVEE's Dithered method leave hard edges, unless the material's
+    Render Method is Blended (Material > Settings; the glTF importer sets it for BLEND)."""
+    if "alpha" in names:
+        if compat.blended_render_method(mat):
+            return {"alpha_blend": True}
+        return {"alpha_threshold": min(max(compat.alpha_clip_threshold(mat), 0.0), 1.0)}
+    a = float(consts.get("alpha", _input(shader, "Alpha", default=1.0)))
+    a = min(max(a, 0.0), 1.0) if math.isfinite(a) else 1.0
+    return {"alpha_blend": True, "alpha": a} if a < 1.0 else {}
 
 
 def glossy_node_notes(shader) -> tuple[str, ...]:
@@ -204,8 +215,7 @@ def derived_material(mat) -> MaterialData:
         elif "emission" in names:
             extra["graph"] = graph = graph.without("emission")
             names = graph.names if graph is not None else ()
-        if "alpha" in names:
-            extra["alpha_threshold"] = min(max(compat.alpha_clip_threshold(mat), 0.0), 1.0)
+        extra.update(alpha_mode(mat, shader, names, consts))
         per_pixel = "roughness" in names or "metallic" in names
         layers = principled_layers(shader)
         if spec == 0.0:  # no dielectric layer to tint

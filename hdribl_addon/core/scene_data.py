@@ -63,6 +63,10 @@ class MaterialData:
     emission_color: tuple[float, float, float] = (0.0, 0.0, 0.0)
     emission_strength: float = 0.0
     alpha_threshold: float = 0.5  # alpha clip: fragments with alpha below it are not drawn
+    # alpha blend (gpu/blend_pass.py): drawn over what is behind it, after the opaque draws,
+    # sorted back to front by object; the alpha is the graph's (has_input("alpha")) or ``alpha``
+    alpha_blend: bool = False
+    alpha: float = 1.0
     # GLOSSY: the Principled layers on top of (or in) its base, core/layers.py PrincipledLayers
     # (sheen, coat, specular tint); None: none, the variant compiles no layer code
     layers: object = None

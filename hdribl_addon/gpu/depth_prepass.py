@@ -32,7 +32,7 @@ def depth_prepass(draws: list, blocks: dict, vp) -> None:
     gpu.state.color_mask_set(False, False, False, False)
     try:
         for inst, batch, mat, cull in draws:
-            if not mat.has_input("alpha"):
+            if not mat.has_input("alpha") and not mat.alpha_blend:
                 sh = sl.shader(instancing.variant(DEPTH_ONLY, inst))
                 grouped = isinstance(inst, instancing.InstanceGroup)
                 if sh is not bound or grouped:  # a group's own matrices; singles share one binding

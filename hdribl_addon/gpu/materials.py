@@ -194,11 +194,13 @@ def material_block(material: MaterialData) -> np.ndarray | None:
     without a graph)."""
     graph = _graph(material)
     lay = layered(material)
-    if graph is None and not material.has_emission and lay is None:
+    if graph is None and not material.has_emission and lay is None and not material.alpha_blend:
         return None
     k = float(material.emission_strength) if material.has_emission else 0.0
     emission = (k, k, k) if material.has_input("emission") else tuple(k * c for c in material.emission_color)
-    head = np.array([*emission, 0.0, material.alpha_threshold, 0.0, 0.0, 0.0], np.float32)
+    # misc = (alpha threshold, the constant alpha of a blended material without an alpha graph, 0, 0)
+    alpha = float(material.alpha) if material.alpha_blend else 0.0
+    head = np.array([*emission, 0.0, material.alpha_threshold, alpha, 0.0, 0.0], np.float32)
     rows = graph.const_block() if graph is not None else np.zeros((1, 4), np.float32)
     if lay is not None:
         rows = np.concatenate([lay.rows(), rows])
@@ -234,7 +236,7 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
     prog = graph_glsl.program(graph) if graph is not None else None
     names = set(prog.outputs) if prog is not None else set()
     lay = layered(material)
-    block = not holdout and (prog is not None or material.has_emission or lay is not None)
+    block = not holdout and (prog is not None or material.has_emission or lay is not None or material.alpha_blend)
     push = (("MAT4", "viewproj"),)
     if not holdout:
         push += (("VEC4", "cam_pos"),) + (() if "color" in names or material.shadow_catcher else (("VEC4", "color"),))
@@ -261,6 +263,8 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         defines += ggx_fit.glsl_defines()
     if glossy and glossy_skips_level0(material):
         defines.append(("GGX_NO_LEVEL0", 1))
+    if material.alpha_blend and not holdout:  # premultiplied output (mesh_frag.glsl, gpu/blend_pass.py)
+        defines.append(("ALPHA_BLEND", 1))
     ldefs = layer_defines(material)
     sheen = ("LAYER_SHEEN", 1) in ldefs
     defines += ldefs

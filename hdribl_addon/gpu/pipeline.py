@@ -35,7 +35,7 @@ from ..core import irradiance as core_irr
 from ..core.scene_data import FrameData
 from . import ao as ao_gpu
 from . import background as bg_pass
-from . import depth_prepass
+from . import blend_pass, depth_prepass
 from . import glass_pass
 from . import instancing
 from . import materials as mats
@@ -397,9 +397,10 @@ class Pipeline:
                 self._depth_prepass(draws, blocks, vp)
             common = {"viewproj": vp, "cam_pos": cam_pos, "back_rect": self.back_rect,
                       "ao_depth": [float(x) for x in -np.asarray(cam.view, np.float64)[2]]}  # world -> view depth
-            for (inst, batch, mat, cull), spec, sh in zip(draws, specs, shaders):
+
+            def draw(item, cull):  # one draw with ``cull`` (the blended ones too, gpu/blend_pass.py)
+                (inst, batch, mat, _cull), spec, sh = item
                 gpu.state.face_culling_set(cull or "NONE")
-                self.culled_draws += cull is not None
                 sh.bind()
                 own = instancing.bind_object(sh, inst, blocks)
                 if any(name == "mblock" for _slot, _typ, name in spec.uniform_bufs):
@@ -410,12 +411,19 @@ class Pipeline:
                 sl.bind_inputs(sh, {**mats.draw_samplers(mat, spec, samplers, back, images, lights.samplers, ao_samplers), **own},
                                mats.push_values(mat, spec, common))
                 instancing.draw(batch, sh, inst)
+
+            opaque, blended = blend_pass.split(list(zip(draws, specs, shaders)))
+            for item in opaque:
+                self.culled_draws += item[0][3] is not None
+                draw(item, item[0][3])
             gpu.state.face_culling_set("NONE")
             gpu.state.depth_test_set("NONE")
             gpu.state.depth_mask_set(False)
         bg_textures = {name: samplers[False][name] for _slot, _typ, name in bg_spec.samplers}
         sl.draw_fullscreen(bg, fb, w, h, lambda s: sl.bind_inputs(s, bg_textures, background),
                            depth_test="LESS_EQUAL")
+        bboxes = {k: b.bbox for k, b in self._meshes.items()}
+        self.blended_draws = blend_pass.draw_blended(fb, w, h, blended, draw, bboxes, cam.view)
 
     @staticmethod
     def _depth_prepass(draws: list, blocks: dict, vp) -> None:

@@ -26,7 +26,7 @@ void main()
 #endif
   surface_graph();
 #endif
-#ifdef GRAPH_ALPHA
+#if defined(GRAPH_ALPHA) && !defined(ALPHA_BLEND)
   if (g_alpha < mblock.misc.x) {
     discard;
   }
@@ -93,6 +93,16 @@ void main()
   radiance += LAYERS_BELOW(mblock.emission.rgb);
 #endif
 #endif
+#ifdef ALPHA_BLEND
+  /* alpha blend (gpu/blend_pass.py): premultiplied, over what the opaque draws left */
+#ifdef GRAPH_ALPHA
+  float a = clamp(g_alpha, 0.0, 1.0);
+#else
+  float a = clamp(mblock.misc.y, 0.0, 1.0);
+#endif
+  out_color = vec4(radiance * a, a);
+#else
   out_color = vec4(radiance, 1.0);
+#endif
 #endif
 }
