@@ -37,8 +37,7 @@ def test_charlie_distribution_is_normalised():
     n = 4000
     th = (np.arange(n) + 0.5) / n * (np.pi / 2)
     for r in (0.3, 0.6, 1.0):
-        a = float(L.sheen_alpha(r))
-        d = (2.0 + 1.0 / a) * np.sin(th) ** (1.0 / a) / (2.0 * np.pi)
+        d = L.sheen_d(np.cos(th), r)
         total = np.sum(d * np.cos(th) * np.sin(th)) * (np.pi / 2 / n) * 2 * np.pi
         assert total == pytest.approx(1.0, abs=1e-4)
 

@@ -104,13 +104,19 @@ def sheen_lambda(cos_t, a):
     return np.where(c < 0.5, np.exp(_lambda_l(c, a)), np.exp(2.0 * _lambda_l(0.5, a) - _lambda_l(1.0 - c, a)))
 
 
+def sheen_d(nh, roughness):
+    """Charlie D (Estevez & Kulla 2017, eq. 2): (2 + 1/α) sin(θ_h)^(1/α) / (2π)."""
+    a = sheen_alpha(roughness)
+    sin_h = np.sqrt(np.maximum(1.0 - np.asarray(nh, np.float64) ** 2, 0.0))
+    return (2.0 + 1.0 / a) * sin_h ** (1.0 / a) / (2.0 * np.pi)
+
+
 def sheen_brdf(nv, nl, nh, roughness):
     """Charlie D (Estevez & Kulla 2017, eq. 2) times its height-correlated visibility
     V = 1 / ((1 + Λ(n·v) + Λ(n·l)) 4 (n·v)(n·l)), clamped to 1 (as glTF's sample viewer);
     0 below the horizon."""
     a = sheen_alpha(roughness)
-    sin_h = np.sqrt(np.maximum(1.0 - nh * nh, 0.0))
-    d = (2.0 + 1.0 / a) * sin_h ** (1.0 / a) / (2.0 * np.pi)
+    d = sheen_d(nh, roughness)
     nlc, nvc = np.maximum(nl, 1e-12), np.maximum(nv, 1e-12)
     vis = np.minimum(1.0 / ((1.0 + sheen_lambda(nvc, a) + sheen_lambda(nlc, a)) * 4.0 * nvc * nlc), 1.0)
     return np.where(nl > 0.0, d * vis, 0.0)

@@ -460,6 +460,8 @@ class MATERIAL_PT_hdribl(HDRIBLPanel, bpy.types.Panel):
         note = bridge.material_notes(context.material)  # what the translator ignores, one line
         if note is not None:
             layout.label(text=note, icon="INFO")
+        if hasattr(context.material, "surface_render_method"):  # Blended: partial alpha blends a graph's alpha too
+            layout.prop(context.material, "surface_render_method")
         layout.prop(m, "brdf")
         layout.prop(m, "color")
         if m.brdf in {"GLASS", "PORCELAIN"}:
