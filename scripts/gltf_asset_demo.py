@@ -2,10 +2,10 @@
 with its importer into a scene of its own (camera, nothing else) and save that .blend: the
 README's picture of an imported asset (docs/gltf_asset.png), rendered with scripts/render.py.
 
-The asset: a toy-car-like body (a flattened sphere, red paint under a clear coat), a window pane
-(an open quad of thin-walled glass), a velvet cushion (sheen), a tinted glazed pot (specular tint),
-a half-transparent bead (alpha blend), on a tiled floor (base colour texture x factor, a normal
-map). Run with the wheel's Python:
+The asset: a toy-car-like body (a flattened sphere, red paint under a clear coat), a velvet
+cushion (sheen), a tinted glazed pot (specular tint), a half-transparent bead (alpha blend), on a
+tiled floor (base colour texture x factor, a normal map). (A thin glass pane is left out: glass
+shows the probe along the view, not the floor behind it.) Run with the wheel's Python:
 
     python scripts/blender_env.py run 5.0 scripts/gltf_asset_demo.py /tmp/asset.blend
     python scripts/blender_env.py run 5.0 scripts/render.py --blend /tmp/asset.blend \
@@ -85,7 +85,6 @@ def _object(scene, name, mesh_op, mat, location, scale=(1, 1, 1), rotation=(0, 0
 def build_asset(scene):
     body, _ = _principled("car_paint", Base_Color=(0.55, 0.03, 0.02, 1.0), Roughness=0.4, Coat_Weight=1.0,
                           Coat_Roughness=0.03)
-    glass, _ = _principled("window", Base_Color=(0.9, 0.95, 0.95, 1.0), Transmission_Weight=1.0, Roughness=0.0)
     velvet, _ = _principled("velvet", Base_Color=(0.12, 0.03, 0.2, 1.0), Roughness=0.8, Sheen_Weight=1.0,
                             Sheen_Roughness=0.4, Sheen_Tint=(0.9, 0.6, 1.0, 1.0))
     glaze, _ = _principled("glaze", Base_Color=(0.05, 0.12, 0.1, 1.0), Roughness=0.2, Specular_IOR_Level=1.0,
@@ -98,8 +97,6 @@ def build_asset(scene):
         _object(scene, "floor", ops.primitive_plane_add, _floor_material(), (0, 0, 0), size=6.0),
         _object(scene, "body", ops.primitive_uv_sphere_add, body, (-0.9, 0.3, 0.45), (1.2, 0.7, 0.45),
                 segments=64, ring_count=32),
-        _object(scene, "window", ops.primitive_plane_add, glass, (-0.2, 2.2, 1.25), (1.4, 0.5, 1),
-                (math.radians(90), 0, math.radians(8)), size=1.0),
         _object(scene, "cushion", ops.primitive_torus_add, velvet, (1.1, 0.6, 0.2), major_radius=0.45,
                 minor_radius=0.2),
         _object(scene, "pot", ops.primitive_cylinder_add, glaze, (0.45, -0.5, 0.3), vertices=48, radius=0.28, depth=0.6),
