@@ -2,7 +2,7 @@
 eight graph shapes and layer sets (plain Principled, texture x factor, vertex colour x factor,
 a normal map, coat, sheen, specular tint, alpha blend), on 200 small spheres in one frame: how
 many mesh shader variants the frame compiles, the first render's time (cold: every variant
-compiled) against the second's (warm), and the compile time of the variants one by one. The
+compiled, and the probe's first build) against the next ones' (warm, median of 3). The
 shader cache is the process's (gpu/shader_lib.py), so the case runs in its own process:
 
     python scripts/blender_env.py run 5.0 -m bench --case material_variants
@@ -125,6 +125,6 @@ def _section_variants(results, rep) -> str:
         return ""
     return ("A frame of 200 Principled materials of 8 shapes and layer sets (each its own values; "
             "`material_variants`):\n\n" + rep.table(
-                ["materials", "mesh variants", "shaders compiled", "cold ms", "warm ms", "compile ms", "per shader ms"],
+                ["materials", "mesh variants", "shaders compiled", "cold ms", "warm ms", "cold - warm ms", "per shader ms"],
                 [(r["materials"], r["mesh_specs"], r["shaders_compiled"], r["cold_ms"], r["warm_ms"], r["compile_ms"],
                   r["per_variant_ms"])]))

@@ -121,4 +121,10 @@ def test_specular_tint_scales_f0():
     k = (1.0, 0.4, 0.2)
     out = L.layered(v, n, (0.0, 0.0, 0.0), 1.5, 0.5, 0.3, 0.0, L.PrincipledLayers(specular_tint=k), one, irr)
     f0 = 0.04 * np.array(k)
-    assert out[0] == pytest.approx(ggx.split_sum(f0, np.array([cos_v]), np.array([0.3]))[0], rel=1e-12)
+    spec = ggx.split_sum(f0, np.array([cos_v]), np.array([0.3]))[0]
+    assert out[0] == pytest.approx(spec, rel=1e-12)
+    # a white base under it: weighted by 1 - the layer's largest channel (Cycles' layering), so
+    # no channel leaves more than arrives
+    white = L.layered(v, n, (1.0, 1.0, 1.0), 1.5, 0.5, 0.3, 0.0, L.PrincipledLayers(specular_tint=k), one, irr)
+    assert white[0] == pytest.approx(spec + (1.0 - spec.max()), rel=1e-12)
+    assert (white[0] <= 1.0 + 1e-12).all()

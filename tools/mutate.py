@@ -1264,7 +1264,7 @@ MUTANTS = [
            ("tests/test_layers_core.py::test_charlie_distribution_is_normalised",), "Charlie D not normalised"),
     Mutant("layers_core_weight_per_channel", A + "core/layers.py",
            "    below = 1.0 - spec_d.max(-1, keepdims=True)", "    below = 1.0 - spec_d.min(-1, keepdims=True)",
-           ("tests/test_layers_core.py::test_white_furnace_of_the_layers",),
+           ("tests/test_layers_core.py::test_specular_tint_scales_f0",),
            "the base under a tinted layer weighted by its smallest channel: more light out than in"),
     Mutant("thin_glass_never", A + "gpu/materials.py",
            '    if open_surface and material.brdf == "GLASS" and material.glass_model == "TWO_INTERFACE":',
