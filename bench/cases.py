@@ -18,4 +18,4 @@ from bench import glossy_frame  # noqa: F401  (the glossy probe lookups of the o
 from bench import glass_frame  # noqa: F401  (two-interface glass in the full frame, before / after)
 from bench import instances  # noqa: F401  (GPU instancing: instances against the same geometry realized)
 from bench import ao_frame  # noqa: F401  (ambient occlusion against the frame without it)
-from bench import material_variants  # noqa: F401  (shader variants of a 200-material scene)
+from bench import material_variants  # noqa: F401  (opt-in: shader variants of a 200-material scene)

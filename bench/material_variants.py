@@ -3,7 +3,7 @@ eight graph shapes and layer sets (plain Principled, texture x factor, vertex co
 a normal map, coat, sheen, specular tint, alpha blend), on 200 small spheres in one frame: how
 many mesh shader variants the frame compiles, the first render's time (cold: every variant
 compiled, and the probe's first build) against the next ones' (warm, median of 3). The
-shader cache is the process's (gpu/shader_lib.py), so the case runs in its own process:
+shader cache is the process's (gpu/shader_lib.py), so the case (opt-in: about 90 s) runs in its own process:
 
     python scripts/blender_env.py run 5.0 -m bench --case material_variants
 """
@@ -90,7 +90,7 @@ def _scene(width: int, height: int):
     return scene, mats
 
 
-@case("material_variants", gpu=False)
+@case("material_variants", gpu=False, default=False)
 def material_variants(ctx) -> dict:
     """Variant count and compile time for 200 materials (module docstring)."""
     import bpy
