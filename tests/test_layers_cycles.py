@@ -201,3 +201,36 @@ def test_layers_off_are_the_identical_image(addon, monkeypatch):
     assert "LAYER_COAT" in dict(gm.mesh_spec(data).defines)
     hooked = _hdribl_render_plain(scene)
     assert np.isfinite(plain).all() and np.array_equal(plain, hooked)
+
+
+def test_coat_normal_matches_cycles(addon):
+    """The coat's own normal (a Normal Map on Coat Normal, the base's Normal unlinked): the coat
+    reflects along the mapped normal, the base below keeps the smooth one."""
+    import texture_scenes as ts
+    from test_texture_inputs_cycles import _slopes
+
+    hdri, inputs = CASES["coat"]
+    mat = layered_material("coat_normal", dict(inputs, **{"Base Color": (0.05, 0.05, 0.08, 1.0)}))
+    nt = mat.node_tree
+    bsdf = nt.nodes.get("Principled BSDF")
+    nm = nt.nodes.new("ShaderNodeNormalMap")
+    nt.links.new(ts.image_node(nt, ts.image("hdribl_coat_slopes", _slopes())).outputs["Color"], nm.inputs["Color"])
+    nt.links.new(nm.outputs["Normal"], bsdf.inputs["Coat Normal"])
+    data = bridge.material_data(mat)
+    assert data.ignored == () and data.graph.names == ("coat_normal",) and data.layers.coat
+    scene, sphere = sphere_scene(hdri, mat)
+    sphere.data = ts.uv_sphere_with_uvs()
+    sphere.data.materials.append(mat)
+    ours = _hdribl_render_plain(scene)
+    ref = cr.render_cycles_reference(scene, SAMPLES, SIZE, SIZE).astype(np.float64)
+    nt.links.remove(nm.outputs["Normal"].links[0])  # the coat on the smooth normal, as before
+    smooth = _hdribl_render_plain(scene)
+    assert np.isfinite(ours).all()
+    rel, ratio, count = _errors(ours, ref)
+    rel_s, ratio_s, _ = _errors(smooth, ref)
+    print(f"LAYER coat_normal: ratio {ratio:.4f}, median {np.median(rel):.4f}, p90 {np.percentile(rel, 90):.4f}; "
+          f"smooth coat: ratio {ratio_s:.4f}, median {np.median(rel_s):.4f}")
+    assert count > 2000
+    # measured (Blender 5.0.1, forest, 128 spp): ratio 0.961, median 3.9 %, p90 11 %; the coat on
+    # the smooth normal (Coat Normal not followed, as before): 1.025, 11.5 %. Bounds 2x.
+    assert abs(ratio - 1.0) <= 0.08 and np.median(rel) <= 0.08

@@ -28,9 +28,9 @@ def _input(node, *names, default=None):
 
 # Shader inputs the translator follows: (socket, graph output; core/nodegraph.py OUTPUT_TYPES)
 _GRAPHED = (("Base Color", "color"), ("Color", "color"), ("Roughness", "roughness"), ("Metallic", "metallic"),
-            ("Emission Color", "emission"), ("Alpha", "alpha"), ("Normal", "normal"))
+            ("Emission Color", "emission"), ("Alpha", "alpha"), ("Normal", "normal"), ("Coat Normal", "coat_normal"))
 # which of them each shader type has that hdribl shades (the others: their value only)
-_FOLLOWED = {"BSDF_PRINCIPLED": {"Base Color", "Roughness", "Metallic", "Emission Color", "Alpha", "Normal"},
+_FOLLOWED = {"BSDF_PRINCIPLED": {"Base Color", "Roughness", "Metallic", "Emission Color", "Alpha", "Normal", "Coat Normal"},
              "BSDF_DIFFUSE": {"Color", "Normal"}, "BSDF_GLOSSY": {"Color", "Roughness", "Normal"},
              "BSDF_ANISOTROPIC": {"Color", "Roughness", "Normal"}, "BSDF_GLASS": {"Color", "Normal"},
              "BSDF_REFRACTION": {"Color", "Normal"}}
@@ -61,7 +61,7 @@ def shader_graph(shader, output) -> tuple:
         if sock.name not in followed or name is None:
             ignored.append(f"{sock.name} <- {_label(src[0])}: not followed")
             continue
-        if name == "normal" and _flat_normal_map(src[0], tr.links):
+        if name in ("normal", "coat_normal") and _flat_normal_map(src[0], tr.links):
             continue
         try:
             tr.add(name, sock)
@@ -74,7 +74,7 @@ def shader_graph(shader, output) -> tuple:
     graph = tr.build()
     consts = {}
     if graph is not None:
-        consts = {k: v for k, v in nodegraph.constant_outputs(graph).items() if k != "normal"}
+        consts = {k: v for k, v in nodegraph.constant_outputs(graph).items() if k not in nodegraph.NORMAL_OUTPUTS}
         graph = graph.without(*consts) if consts else graph
     return graph, consts, tuple(ignored)
 

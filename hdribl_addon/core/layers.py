@@ -180,10 +180,11 @@ def coat_transmittance(nv, ior, tint, weight):
 
 
 def layered(v, n, albedo, ior, specular, roughness, metallic, layers: PrincipledLayers,
-            prefiltered, irradiance, table=None, emission=None):
+            prefiltered, irradiance, table=None, emission=None, coat_normal=None):
     """The GLOSSY BRDF with the Principled layers on top (module docstring), fp64.
     ``prefiltered(d, roughness)`` = P(d, roughness) (..., 3), ``irradiance(n)`` = E(n);
-    ``emission`` (3,) is attenuated by the layers above it as Cycles does."""
+    ``emission`` (3,) is attenuated by the layers above it as Cycles does; ``coat_normal`` (..., 3):
+    the Coat Normal (default n)."""
     v, n = np.asarray(v, np.float64), np.asarray(n, np.float64)
     albedo = np.asarray(albedo, np.float64)
     cos_i = np.clip(-np.sum(n * v, -1), 0.0, 1.0)
@@ -195,11 +196,14 @@ def layered(v, n, albedo, ior, specular, roughness, metallic, layers: Principled
         out += e * irradiance(n) / np.pi
         w *= np.clip(1.0 - e.max(-1, keepdims=True), 0.0, 1.0)
     if layers.coat:
+        nc = n if coat_normal is None else np.asarray(coat_normal, np.float64)
+        cos_c = np.clip(-np.sum(nc * v, -1), 0.0, 1.0)
         rc = np.full(cos_i.shape, float(np.clip(layers.coat_roughness, 0.0, 1.0)))
-        ec = ggx.split_sum(coat_f0(layers.coat_ior), cos_i, rc, table)
-        out += w * layers.coat_weight * ec * prefiltered(r, float(rc.flat[0]) if rc.size else 0.0)
+        ec = ggx.split_sum(coat_f0(layers.coat_ior), cos_c, rc, table)
+        rcoat = v - 2.0 * np.sum(nc * v, -1, keepdims=True) * nc
+        out += w * layers.coat_weight * ec * prefiltered(rcoat, float(rc.flat[0]) if rc.size else 0.0)
         w *= np.clip(1.0 - layers.coat_weight * ec, 0.0, 1.0)
-        w *= coat_transmittance(cos_i, layers.coat_ior, layers.coat_tint, layers.coat_weight)
+        w *= coat_transmittance(cos_c, layers.coat_ior, layers.coat_tint, layers.coat_weight)
     fd = ((ior - 1.0) / (ior + 1.0)) ** 2 * 2.0 * specular * np.asarray(layers.specular_tint, np.float64)
     rough = np.full(cos_i.shape, float(np.clip(roughness, 0.0, 1.0)))
     spec_d = ggx.split_sum(fd, cos_i, rough, table)

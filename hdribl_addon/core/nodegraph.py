@@ -48,7 +48,8 @@ TABLE = "TABLE"  # a constant read as a table of vec4 rows (ramps, curves, matri
 
 # The graph outputs a material can have (core/scene_data.py TEXTURE_INPUTS) and their types
 OUTPUT_TYPES = {"color": COLOR, "roughness": FLOAT, "metallic": FLOAT, "emission": COLOR, "alpha": FLOAT,
-                "normal": VECTOR}
+                "normal": VECTOR, "coat_normal": VECTOR}
+NORMAL_OUTPUTS = ("normal", "coat_normal")  # unit vectors (the unperturbed normal where zero)
 
 # op -> (argument types, output types); MAPPING / AFFINE's last arguments are constants
 OPS = {
@@ -464,7 +465,7 @@ def evaluate(graph: NodeGraph, surface: Surface) -> dict:
         v = finite(v)
         if name == "color":
             v = np.maximum(v, 0.0)
-        elif name == "normal":
+        elif name in NORMAL_OUTPUTS:
             length = np.linalg.norm(v, axis=-1, keepdims=True)
             v = np.where(length > 1e-20, v / np.maximum(length, 1e-300), surface.normal)
         result[name] = v

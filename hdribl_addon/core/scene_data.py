@@ -27,7 +27,7 @@ class TextureRef:
 
 # The followed inputs of a material, the outputs of its node graph (core/nodegraph.py
 # OUTPUT_TYPES; gpu/nodegraph_glsl.py sets one global per output).
-TEXTURE_INPUTS = ("color", "roughness", "metallic", "emission", "alpha", "normal")
+TEXTURE_INPUTS = ("color", "roughness", "metallic", "emission", "alpha", "normal", "coat_normal")
 
 
 @dataclass(frozen=True)
@@ -97,7 +97,15 @@ class MaterialData:
 
         if self.graph is None:
             return self
-        return replace(self, graph=self.graph.without("normal") if normal_only else None)
+        if normal_only:
+            names = [k for k in ("normal", "coat_normal") if k in self.graph.names]
+            return replace(self, graph=self.graph.without(*names) if len(names) < len(self.graph.names) else None)
+        return replace(self, graph=None)
+
+    @property
+    def has_normal_graph(self) -> bool:
+        """Whether the graph gives a normal (the base's or the coat's) per pixel."""
+        return self.has_input("normal") or self.has_input("coat_normal")
 
 
 # The one rule for "no material" (an empty slot, an object without slots, a slot index past the

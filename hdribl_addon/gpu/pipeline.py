@@ -308,7 +308,7 @@ class Pipeline:
                     mat = mats.material_of(inst, slot)
                     if mat.needs_uvs and not batches.has_uvs:
                         mat = mat.without_textures()
-                    elif mat.has_input("normal") and mat.graph.tangent_map is not None \
+                    elif mat.has_normal_graph and mat.graph.tangent_map is not None \
                             and slot not in batches.tangent_slots:
                         mat = mat.without_textures(normal_only=True)
                     draws.append((inst, batch, mats.on_mesh(mat, batches.open_surface), cull))

@@ -61,12 +61,20 @@ void principled_layers(vec3 v, vec3 n, float cos_i)
    * tint as Beer's law through a unit-thickness coat along the refracted view ray */
   float c = max(LAYER_COAT_WEIGHT, 0.0);
   float rc = clamp(LAYER_COAT_ROUGHNESS, 0.0, 1.0);
+#ifdef GRAPH_COAT_NORMAL
+  /* the Coat Normal input's own graph (a normal map), on the eye's side as n is */
+  vec3 nc = dot(g_coat_normal, n) < 0.0 ? -g_coat_normal : g_coat_normal;
+  float cos_c = clamp(-dot(nc, v), 0.0, 1.0);
+#else
+  vec3 nc = n;
+  float cos_c = cos_i;
+#endif
   float ior = max(LAYER_COAT_IOR, 1.0);
   float f0 = (ior - 1.0) / (ior + 1.0);
-  vec3 ec = ggx_albedo(vec3(f0 * f0), ggx_dfg(cos_i, rc));
-  layers_top += layer_weight * c * ec * (ggx_prefiltered(reflect(v, n), rc) * ao_specular(cos_i, rc));
+  vec3 ec = ggx_albedo(vec3(f0 * f0), ggx_dfg(cos_c, rc));
+  layers_top += layer_weight * c * ec * (ggx_prefiltered(reflect(v, nc), rc) * ao_specular(cos_c, rc));
   layer_weight *= clamp(1.0 - c * ec, 0.0, 1.0);
-  float cos_t = sqrt(max(1.0 - (1.0 - cos_i * cos_i) / (ior * ior), 1e-8));
+  float cos_t = sqrt(max(1.0 - (1.0 - cos_c * cos_c) / (ior * ior), 1e-8));
   layer_weight *= mix(vec3(1.0), pow(max(LAYER_COAT_TINT, vec3(0.0)), vec3(1.0 / cos_t)), c);
 #endif
 }

@@ -17,6 +17,7 @@ float g_metallic;
 vec3 g_emission;
 float g_alpha;
 vec3 g_normal;
+vec3 g_coat_normal; /* Principled Coat Normal (layers.glsl) */
 
 /* Blender's Normal Map node, tangent space (Cycles svm_node_normal_map; core/textures.py
  * normal_map): c = 2 rgb - 1, B = sign (N x T), N' = normalize(c.x T + c.y B + c.z N) with the
