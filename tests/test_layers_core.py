@@ -128,3 +128,13 @@ def test_specular_tint_scales_f0():
     white = L.layered(v, n, (1.0, 1.0, 1.0), 1.5, 0.5, 0.3, 0.0, L.PrincipledLayers(specular_tint=k), one, irr)
     assert white[0] == pytest.approx(spec + (1.0 - spec.max()), rel=1e-12)
     assert (white[0] <= 1.0 + 1e-12).all()
+
+
+def test_sheen_reference_in_a_constant_world_is_the_albedo():
+    """sheen_reference (the lobe integrated over a world, what the irradiance approximation
+    stands for) in a constant white world is the directional albedo, from any view."""
+    n = np.array([0.0, 0.0, 1.0])
+    for nv, r in ((0.8, 0.4), (0.3, 0.7)):
+        v = np.array([np.sqrt(1 - nv * nv), 0.0, -nv])
+        out = L.sheen_reference(lambda d: np.ones(d.shape[:-1] + (3,)), n, v, r)
+        assert out == pytest.approx([float(L.sheen_albedo(nv, r))] * 3, rel=1e-6)
