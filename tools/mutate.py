@@ -1239,7 +1239,7 @@ MUTANTS = [
            "the AO read from one texel (blocks of the coarse AO)"),
     # --- issue 27: Principled layers, thin-walled glass, alpha blend --------------------------
     Mutant("layers_coat_not_added", S + "material/layers.glsl",
-           "  layers_top += layer_weight * c * ec * (ggx_prefiltered(reflect(v, n), rc) * ao_specular(cos_i, rc));", "",
+           "  layers_top += layer_weight * c * ec * (ggx_prefiltered(reflect(v, nc), rc) * ao_specular(cos_c, rc));", "",
            ("tests/test_layers_cycles.py::test_layer_matches_cycles[coat]",), "the coat attenuates the base but reflects nothing"),
     Mutant("layers_coat_tint_dropped", S + "material/layers.glsl",
            "  layer_weight *= mix(vec3(1.0), pow(max(LAYER_COAT_TINT, vec3(0.0)), vec3(1.0 / cos_t)), c);", "",
