@@ -234,3 +234,14 @@ def test_coat_normal_matches_cycles(addon):
     # measured (Blender 5.0.1, forest, 128 spp): ratio 0.961, median 3.9 %, p90 11 %; the coat on
     # the smooth normal (Coat Normal not followed, as before): 1.025, 11.5 %. Bounds 2x.
     assert abs(ratio - 1.0) <= 0.08 and np.median(rel) <= 0.08
+
+
+def test_what_principled_does_not_model_is_named(addon):
+    inputs = {"Metallic": 1.0, "Roughness": 0.4, "Subsurface Weight": 0.3, "Anisotropic": 0.5,
+              "Thin Film Thickness": 120.0, "Specular Tint": (1.0, 0.5, 0.5, 1.0)}
+    data = bridge.material_data(layered_material("unmodelled", inputs))
+    text = " | ".join(data.ignored)
+    for what in ("subsurface not modelled", "anisotropy not modelled", "thin film not modelled",
+                 "Specular Tint on metal: F82 tint not modelled"):
+        assert what in text, (what, text)
+    assert len(data.ignored) == 4
