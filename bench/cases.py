@@ -20,3 +20,4 @@ from bench import instances  # noqa: F401  (GPU instancing: instances against th
 from bench import ao_frame  # noqa: F401  (ambient occlusion against the frame without it)
 from bench import light_probe  # noqa: F401  (sphere light probes: the frame and the capture against light probes off)
 from bench import ssr_frame  # noqa: F401  (screen-space reflections and refraction against the frame without them)
+from bench import material_variants  # noqa: F401  (opt-in: shader variants of a 200-material scene)

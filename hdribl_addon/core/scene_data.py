@@ -27,7 +27,7 @@ class TextureRef:
 
 # The followed inputs of a material, the outputs of its node graph (core/nodegraph.py
 # OUTPUT_TYPES; gpu/nodegraph_glsl.py sets one global per output).
-TEXTURE_INPUTS = ("color", "roughness", "metallic", "emission", "alpha", "normal")
+TEXTURE_INPUTS = ("color", "roughness", "metallic", "emission", "alpha", "normal", "coat_normal")
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,13 @@ class MaterialData:
     emission_color: tuple[float, float, float] = (0.0, 0.0, 0.0)
     emission_strength: float = 0.0
     alpha_threshold: float = 0.5  # alpha clip: fragments with alpha below it are not drawn
+    # alpha blend (gpu/blend_pass.py): drawn over what is behind it, after the opaque draws,
+    # sorted back to front by object; the alpha is the graph's (has_input("alpha")) or ``alpha``
+    alpha_blend: bool = False
+    alpha: float = 1.0
+    # GLOSSY: the Principled layers on top of (or in) its base, core/layers.py PrincipledLayers
+    # (sheen, coat, specular tint); None: none, the variant compiles no layer code
+    layers: object = None
     # what the material translator could not follow (bridge/materials.py derived_material), one phrase each
     ignored: tuple[str, ...] = field(default=(), compare=False)
 
@@ -90,7 +97,15 @@ class MaterialData:
 
         if self.graph is None:
             return self
-        return replace(self, graph=self.graph.without("normal") if normal_only else None)
+        if normal_only:
+            names = [k for k in ("normal", "coat_normal") if k in self.graph.names]
+            return replace(self, graph=self.graph.without(*names) if len(names) < len(self.graph.names) else None)
+        return replace(self, graph=None)
+
+    @property
+    def has_normal_graph(self) -> bool:
+        """Whether the graph gives a normal (the base's or the coat's) per pixel."""
+        return self.has_input("normal") or self.has_input("coat_normal")
 
 
 # The one rule for "no material" (an empty slot, an object without slots, a slot index past the
@@ -126,6 +141,8 @@ class MeshData:
 
     # core/culling.py closed_orientation: +1 / -1 closed (outward / inward), 0 open (never culled)
     orientation: int = 0
+    # core/culling.py has_open_edges: an open surface (its two-interface glass is thin-walled)
+    open_surface: bool = False
 
     def slot_attributes(self, slot: int, first: int, count: int) -> dict:
         """The extra vertex attributes of one material range by attribute name (gpu/materials.py

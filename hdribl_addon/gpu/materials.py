@@ -23,6 +23,7 @@ import numpy as np
 
 from ..core import ggx_fit
 from ..core import glass as core_glass
+from ..core import layers as core_layers
 from ..core.ggx import ROUGHNESS_LEVELS
 from ..core import nodegraph as ng
 from ..core.scene_data import NO_MATERIAL, MaterialData
@@ -122,7 +123,23 @@ def glass_lookup_roughness(material: MaterialData) -> float:
     """The roughness of rough glass's transmitted lookups (core/glass.py
     transmission_roughness; params.w of its shader)."""
     return float(core_glass.transmission_roughness(material.glass_roughness, material.ior,
-                                                   two_interface_glass(material)))
+                                                   two_interface_glass(material) or thin_glass(material)))
+
+
+def on_mesh(material: MaterialData, open_surface: bool) -> MaterialData:
+    """The material as drawn on a mesh (Pipeline._draw_list): two-interface glass on an open
+    surface (core/culling.py has_open_edges: no back faces to leave through) is thin-walled
+    (glass_model THIN, core/glass.py thin_walled); every other material as it is."""
+    if open_surface and material.brdf == "GLASS" and material.glass_model == "TWO_INTERFACE":
+        from dataclasses import replace
+
+        return replace(material, glass_model="THIN")
+    return material
+
+
+def thin_glass(material: MaterialData) -> bool:
+    """Whether the material is thin-walled glass (GLASS_THIN, shaders/material/glass_thin.glsl)."""
+    return material.brdf == "GLASS" and material.glass_model == "THIN"
 
 
 def two_interface_glass(material: MaterialData) -> bool:
@@ -141,6 +158,30 @@ def _next_slot(samplers: tuple) -> int:
 
 
 MATERIAL_BLOCK = "struct MaterialBlock {\n  vec4 emission;\n  vec4 misc;\n  vec4 g[%d];\n};\n"
+# with Principled layers (layered): their four rows between misc and the graph's (layers.glsl)
+LAYERED_BLOCK = "struct MaterialBlock {\n  vec4 emission;\n  vec4 misc;\n  vec4 layer[4];\n  vec4 g[%d];\n};\n"
+
+
+def layered(material: MaterialData):
+    """The material's Principled layers (core/layers.py) when GLOSSY shades any, else None."""
+    lay = material.layers
+    return lay if material.brdf == "GLOSSY" and lay is not None and lay.any else None
+
+
+def layer_defines(material: MaterialData) -> list:
+    """PRINCIPLED_LAYERS and one define per layer in use (shaders/material/layers.glsl)."""
+    lay = layered(material)
+    if lay is None:
+        return []
+    return [("PRINCIPLED_LAYERS", 1)] + [(f"LAYER_{k}", 1) for k, on in
+                                         (("COAT", lay.coat), ("SHEEN", lay.sheen), ("SPEC_TINT", lay.tinted)) if on]
+
+
+def sheen_table_source() -> str:
+    """shaders/material/layers.glsl's SHEEN_E: core/layers.py sheen_albedo_table, row-major."""
+    t = core_layers.sheen_albedo_table()
+    vals = ", ".join(f"{float(x):.7g}" for x in np.clip(t, 0.0, 1.0).ravel())
+    return f"#define SHEEN_SIZE {t.shape[0]}\nconst float SHEEN_E[{t.size}] = float[]({vals});\n"
 
 
 def _graph(material: MaterialData):
@@ -155,12 +196,17 @@ def material_block(material: MaterialData) -> np.ndarray | None:
     graph's constants, one vec4 row each (core/nodegraph.py NodeGraph.const_block; one zero row
     without a graph)."""
     graph = _graph(material)
-    if graph is None and not material.has_emission:
+    lay = layered(material)
+    if graph is None and not material.has_emission and lay is None and not material.alpha_blend:
         return None
     k = float(material.emission_strength) if material.has_emission else 0.0
     emission = (k, k, k) if material.has_input("emission") else tuple(k * c for c in material.emission_color)
-    head = np.array([*emission, 0.0, material.alpha_threshold, 0.0, 0.0, 0.0], np.float32)
+    # misc = (alpha threshold, the constant alpha of a blended material without an alpha graph, 0, 0)
+    alpha = float(material.alpha) if material.alpha_blend else 0.0
+    head = np.array([*emission, 0.0, material.alpha_threshold, alpha, 0.0, 0.0], np.float32)
     rows = graph.const_block() if graph is not None else np.zeros((1, 4), np.float32)
+    if lay is not None:
+        rows = np.concatenate([lay.rows(), rows])
     return np.concatenate([head, rows.ravel()])
 
 
@@ -194,7 +240,8 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
     graph = _graph(material)
     prog = graph_glsl.program(graph) if graph is not None else None
     names = set(prog.outputs) if prog is not None else set()
-    block = not holdout and (prog is not None or material.has_emission)
+    lay = layered(material)
+    block = not holdout and (prog is not None or material.has_emission or lay is not None or material.alpha_blend)
     push = (("MAT4", "viewproj"),)
     if not holdout:
         push += (("VEC4", "cam_pos"),) + (() if "color" in names or material.shadow_catcher else (("VEC4", "color"),))
@@ -211,6 +258,9 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
     defines = [(f"BRDF_{material.brdf}", 1)]
     if two:
         defines += [("GLASS_TWO_INTERFACE", 1), ("GLASS_EXIT_STEPS", core_glass.EXIT_STEPS)]
+    thin = thin_glass(material)
+    if thin:
+        defines.append(("GLASS_THIN", 1))
     if glossy and material.brdf == "GLASS":
         defines.append(("GLASS_ROUGH", 1))
     fit = glossy_fit(material)
@@ -218,6 +268,13 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         defines += ggx_fit.glsl_defines()
     if glossy and glossy_skips_level0(material):
         defines.append(("GGX_NO_LEVEL0", 1))
+    if material.alpha_blend and not holdout:  # premultiplied output (mesh_frag.glsl, gpu/blend_pass.py)
+        defines.append(("ALPHA_BLEND", 1))
+    ldefs = layer_defines(material)
+    sheen = ("LAYER_SHEEN", 1) in ldefs
+    defines += ldefs
+    if sheen:
+        sl.register_source("sheen_table.glsl", sheen_table_source())
     if prog is not None:
         samplers += tuple((_next_slot(samplers) + k, "FLOAT_2D", f"img{k}") for k in range(prog.images))
         defines += [(f"GRAPH_{n.upper()}", 1) for n in prog.outputs]
@@ -269,15 +326,17 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())
         + (("ggx.glsl",) if glossy else ()) + (("ggx_fit.glsl",) if fit else ())
         + ("material_params.glsl", "surface_inputs.glsl") + graph_sources
-        + (("ao_common.glsl",) if ao else ()) + ("ao.glsl",) + ((ssr["source"],) if ssr else ()) + ("brdf.glsl",)
-        + (("glass_two.glsl",) if two else ()) + (("shadow.glsl",) if lit else ()) + ("mesh_frag.glsl",),
+        + (("ao_common.glsl",) if ao else ()) + ("ao.glsl",) + ((ssr["source"],) if ssr else ())
+        + (("sheen_table.glsl",) if sheen else ()) + ("layers.glsl", "brdf.glsl")
+        + (("glass_two.glsl",) if two else ()) + (("glass_thin.glsl",) if thin else ()) + (("shadow.glsl",) if lit else ()) + ("mesh_frag.glsl",),
         vertex=("mesh_vert.glsl",),
         vertex_in=vertex_in,
         varyings=varyings,
         samplers=samplers,
         push=push,
         defines=tuple(defines) + (probe_gpu.GLOSSY_DEFINES if glossy else ()) + tuple(probe_defines),
-        typedef=OBJECT_BLOCK + (MATERIAL_BLOCK % (prog.const_rows if prog is not None else 1) if block else "")
+        typedef=OBJECT_BLOCK + ((LAYERED_BLOCK if lay is not None else MATERIAL_BLOCK)
+                                % (prog.const_rows if prog is not None else 1) if block else "")
         + (shadows.LIGHT_BLOCK if lit else "") + (ssr["typedef"] if ssr else ""),
         uniform_bufs=((0, "ObjectBlock", "obj"),) + (((1, "MaterialBlock", "mblock"),) if block else ())
         + ((shadows.LIGHT_UBO,) if lit else ()) + ((ssr["ubo"],) if ssr else ()),
@@ -296,11 +355,13 @@ def glossy_roughness(material: MaterialData) -> tuple[float, ...]:
     the CPU); rough GLASS (glass_roughness > 0, GLASS_ROUGH) its reflection's and its
     transmission's (glass_lookup_roughness)."""
     if material.brdf in NEEDS_GLOSSY:
+        lay = layered(material)
+        coat = (float(min(max(lay.coat_roughness, 0.0), 1.0)),) if lay is not None and lay.coat else ()
         if material.has_input("roughness"):
             return tuple(ROUGHNESS_LEVELS)
         if glossy_fit(material):
-            return ggx_fit.lookup_roughness(material.roughness)
-        return (float(material.roughness),)
+            return tuple(ggx_fit.lookup_roughness(material.roughness)) + coat
+        return (float(material.roughness),) + coat
     if material.brdf == "GLASS" and material.glass_roughness > 0.0:
         return float(material.glass_roughness), glass_lookup_roughness(material)
     return ()

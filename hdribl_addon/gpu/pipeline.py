@@ -37,7 +37,7 @@ from ..core import irradiance as core_irr
 from ..core.scene_data import FrameData
 from . import ao as ao_gpu
 from . import background as bg_pass
-from . import depth_prepass
+from . import blend_pass, depth_prepass
 from . import glass_pass
 from . import instancing
 from . import light_probes as lp_gpu
@@ -167,6 +167,7 @@ class Pipeline:
         self.back_rect = [0.0, 0.0, 0.0, 0.0]
         self.culling = True  # back-face culling of closed meshes seen from outside (core/culling.py)
         self.culled_draws = 0  # draws of the last scene pass that culled a side
+        self.blended_draws = 0  # alpha-blended draw calls of the last scene pass (gpu/blend_pass.py)
         self.uploads_by_mesh: Counter = Counter()  # mesh key -> times its batches were built
         self.sync_timing = False  # True: finish each pass before its clock stops (bench per-pass times)
         # the scene pass lays the depth of its opaque draws first (_depth_prepass), so each mesh
@@ -316,10 +317,10 @@ class Pipeline:
                     mat = mats.material_of(inst, slot)
                     if mat.needs_uvs and not batches.has_uvs:
                         mat = mat.without_textures()
-                    elif mat.has_input("normal") and mat.graph.tangent_map is not None \
+                    elif mat.has_normal_graph and mat.graph.tangent_map is not None \
                             and slot not in batches.tangent_slots:
                         mat = mat.without_textures(normal_only=True)
-                    draws.append((inst, batch, mat, cull))
+                    draws.append((inst, batch, mats.on_mesh(mat, batches.open_surface), cull))
         return draws
 
     @staticmethod
@@ -399,16 +400,22 @@ class Pipeline:
         inputs = (blocks, samplers, back, self._image_textures(draws), self._material_blocks(draws), ao_samplers, common)
         plan = self.ssr.plan(frame, draws)  # screen-space rays (gpu/ssr.py): None draws as before
         opaque = list(range(len(draws))) if plan is None else plan.opaque
+        blended = {i for i, d in enumerate(draws) if d[2].alpha_blend}  # drawn last (gpu/blend_pass.py)
         with fb.bind():  # no colour clear: the meshes and the background write every pixel
             fb.clear(depth=1.0)
             gpu.state.viewport_set(0, 0, w, h)
             self.culled_draws = 0
-            self._draw_meshes([(draws[i], specs[i]) for i in opaque], inputs, vp)
+            self._draw_meshes([(draws[i], specs[i]) for i in opaque if i not in blended], inputs, vp)
         bg_textures = {name: samplers[False][name] for _slot, _typ, name in bg_spec.samplers}
         sl.draw_fullscreen(bg, fb, w, h, lambda s: sl.bind_inputs(s, bg_textures, background),
                            depth_test="LESS_EQUAL")
         if plan is not None:  # glass reading the opaque scene, then the reflections (gpu/ssr.py)
             ssr_gpu.phases(self, frame, plan, draws, inputs, probe_defines, ao_defines, fb, vp, w, h)
+        # the alpha-blended draws last, back to front over everything (gpu/blend_pass.py)
+        bboxes = {k: bt.bbox for k, bt in self._meshes.items()}
+        self.blended_draws = blend_pass.draw_blended(
+            fb, w, h, [(draws[i], specs[i], None) for i in sorted(blended)],
+            lambda item, cull: self._draw_one(item[0], item[1], inputs, cull), bboxes, cam.view)
 
     def _draw_meshes(self, pairs: list, inputs: tuple, vp, prepass: bool = True, depth_write: bool = True,
                      ssr=None) -> None:
@@ -416,34 +423,43 @@ class Pipeline:
         each shaded with its variant; ``ssr``: (SSRBlock, its textures) of SSR variants."""
         import gpu
 
-        blocks, samplers, back, images, material_ubos, ao_samplers, common = inputs
-        lights = self.frame_lights
         gpu.state.depth_test_set("LESS_EQUAL")
         gpu.state.depth_mask_set(True)
         if self.depth_prepass and prepass:
-            self._depth_prepass([d for d, _spec in pairs], blocks, vp)
+            self._depth_prepass([d for d, _spec in pairs], inputs[0], vp)
         gpu.state.depth_mask_set(depth_write)
-        for (inst, batch, mat, cull), spec in pairs:
-            sh = sl.shader(spec)  # compiled once per process
-            gpu.state.face_culling_set(cull or "NONE")
-            self.culled_draws += cull is not None
-            sh.bind()
-            own = {**instancing.bind_object(sh, inst, blocks), **self.light_probes.bind(sh, spec, inst)}
-            ubos = {name for _slot, _typ, name in spec.uniform_bufs}
-            if "mblock" in ubos:
-                sh.uniform_block("mblock", material_ubos[mat])
-            if "lblock" in ubos:
-                sh.uniform_block("lblock", lights.block)
-            if "sblock" in ubos:
-                sh.uniform_block("sblock", ssr[0])
-            # the variant's samplers, then exactly the push constants it declares (and reads)
-            sl.bind_inputs(sh, {**mats.draw_samplers(mat, spec, samplers, back, images, lights.samplers, ao_samplers,
-                                                     ssr[1] if ssr else None), **own},
-                           mats.push_values(mat, spec, common))
-            instancing.draw(batch, sh, inst)
+        for draw, spec in pairs:
+            self.culled_draws += draw[3] is not None
+            self._draw_one(draw, spec, inputs, draw[3], ssr)
         gpu.state.face_culling_set("NONE")
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
+
+    def _draw_one(self, draw: tuple, spec, inputs: tuple, cull, ssr=None) -> None:
+        """One draw ((instance, batch, material, cull)) with its variant ``spec`` and the face
+        ``cull`` culled (None: both sides), into the bound framebuffer with the current depth and
+        blend state."""
+        import gpu
+
+        blocks, samplers, back, images, material_ubos, ao_samplers, common = inputs
+        inst, batch, mat, _cull = draw
+        lights = self.frame_lights
+        sh = sl.shader(spec)  # compiled once per process
+        gpu.state.face_culling_set(cull or "NONE")
+        sh.bind()
+        own = {**instancing.bind_object(sh, inst, blocks), **self.light_probes.bind(sh, spec, inst)}
+        ubos = {name for _slot, _typ, name in spec.uniform_bufs}
+        if "mblock" in ubos:
+            sh.uniform_block("mblock", material_ubos[mat])
+        if "lblock" in ubos:
+            sh.uniform_block("lblock", lights.block)
+        if "sblock" in ubos:
+            sh.uniform_block("sblock", ssr[0])
+        # the variant's samplers, then exactly the push constants it declares (and reads)
+        sl.bind_inputs(sh, {**mats.draw_samplers(mat, spec, samplers, back, images, lights.samplers, ao_samplers,
+                                                 ssr[1] if ssr else None), **own},
+                       mats.push_values(mat, spec, common))
+        instancing.draw(batch, sh, inst)
 
     @staticmethod
     def _depth_prepass(draws: list, blocks: dict, vp) -> None:

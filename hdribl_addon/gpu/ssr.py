@@ -127,8 +127,9 @@ class SSRPass:
         s = getattr(frame, "ssr", None)
         if s is None:
             return None
-        glass = [i for i, d in enumerate(draws) if refracts(d[2], s)]
-        refl = [i for i, d in enumerate(draws) if reflects(d[2], s)]
+        # alpha-blended draws are drawn last, over all of this (gpu/blend_pass.py), never here
+        glass = [i for i, d in enumerate(draws) if refracts(d[2], s) and not d[2].alpha_blend]
+        refl = [i for i, d in enumerate(draws) if reflects(d[2], s) and not d[2].alpha_blend]
         if not glass and not refl:
             return None
         gset = set(glass)

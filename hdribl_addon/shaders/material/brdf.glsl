@@ -88,6 +88,9 @@ vec3 glass_radiance(vec3 d, bool transmitted)
 #ifdef GLASS_TWO_INTERFACE
 vec3 glass_two_interface(vec3 v, vec3 n, bool inside, vec3 albedo); /* glass_two.glsl, after this file */
 #endif
+#ifdef GLASS_THIN
+vec3 glass_thin(vec3 v, vec3 n, vec3 albedo); /* glass_thin.glsl, after this file */
+#endif
 
 /* the GLOSSY layer's roughness and metallic: the material's, unless a texture gives them
  * (surface_inputs.glsl defines these first then) */
@@ -109,7 +112,10 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
    * Fresnel's term, L = F L(r) + (1 - F) color L(t). Single interface: t = refract(v, n,
    * n1/n2) indexes the probe directly. Seen from inside, n1 = ior and n2 = 1; under total
    * internal reflection GLSL's refract() returns 0 and F = 1 (core/brdf.py glass). */
-#ifdef GLASS_TWO_INTERFACE
+#if defined(GLASS_THIN)
+  /* an open surface: a thin-walled pane, both sides alike (glass_thin.glsl) */
+  return glass_thin(v, n, albedo);
+#elif defined(GLASS_TWO_INTERFACE)
   /* in through this surface, out through a back face; seen from inside, this single
    * interface with the same lookups (a shader runs both sides of a branch: glass_two.glsl) */
   return glass_two_interface(v, n, inside, albedo);
@@ -136,17 +142,22 @@ vec3 shade(vec3 v, vec3 n, bool inside, vec3 albedo)
    * Principled layers the same way). core/ggx.py glossy is the fp64 statement. */
   float rough = clamp(SURFACE_ROUGHNESS, 0.0, 1.0); /* MAT_ROUGHNESS, or its texture */
   float metal = clamp(SURFACE_METALLIC, 0.0, 1.0);  /* MAT_METALLIC, or its texture */
+#ifdef PRINCIPLED_LAYERS
+  principled_layers(v, n, cos_i); /* sheen and coat above the base (layers.glsl) */
+#endif
   float fd = (MAT_IOR - 1.0) / (MAT_IOR + 1.0);
   fd = fd * fd * 2.0 * MAT_SPECULAR;
   vec2 ab = ggx_dfg(cos_i, rough);
-  vec3 spec_d = ggx_albedo(vec3(fd), ab);
+  vec3 spec_d = ggx_albedo(DIELECTRIC_F0(fd), ab); /* x Specular Tint (layers.glsl) */
   vec3 spec = mix(spec_d, ggx_albedo(albedo, ab), metal);
-  vec3 base = (1.0 - metal) * (1.0 - spec_d) * albedo * ao_irradiance(n, albedo) * (1.0 / M_PI);
+  vec3 base = (1.0 - metal) * SPEC_BELOW(spec_d) * albedo * ao_irradiance(n, albedo) * (1.0 / M_PI);
+  /* LAYERS_OVER: the layers' radiance plus their weight times the base's (the identity
+   * without layers, layers.glsl) */
 #ifdef GLOSSY_FIT
   /* rough surfaces: the fitted two-lookup lobe (ggx_fit.glsl, core/ggx_fit.py) */
-  return spec * SCREEN_REFLECT(v, n, rough, glossy_fit_radiance(v, n, rough) * ao_specular(cos_i, rough)) + base;
+  return LAYERS_OVER(spec * SCREEN_REFLECT(v, n, rough, glossy_fit_radiance(v, n, rough) * ao_specular(cos_i, rough)) + base);
 #else
-  return spec * SCREEN_REFLECT(v, n, rough, ggx_prefiltered(reflect(v, n), rough) * ao_specular(cos_i, rough)) + base;
+  return LAYERS_OVER(spec * SCREEN_REFLECT(v, n, rough, ggx_prefiltered(reflect(v, n), rough) * ao_specular(cos_i, rough)) + base);
 #endif
 #elif defined(BRDF_DIFFUSE)
   /* Lambert: albedo E(n) / pi; the report indexes its irradiance (diffuse convolution) map
