@@ -13,7 +13,8 @@ ramp, a hue that wraps), so fp32 and fp64 may fall on either side at a few pixel
 """
 from __future__ import annotations
 
-import bpy
+import bpy  # noqa: I001  (bpy first: it puts bmesh on the path)
+import bmesh
 import numpy as np
 
 import texture_scenes as ts
@@ -64,10 +65,11 @@ def add_color_attribute(mesh, name: str = "Col") -> None:
 # --- building blocks -----------------------------------------------------------------------------
 
 class Case:
-    """One graph: ``build(nt, bsdf, imgs)`` returns the socket to link into Emission Color."""
+    """One graph: ``build(nt, bsdf, imgs)`` returns the socket to link into Emission Color.
+    ``backfacing``: the plane's face reversed (its normal -Z), so the camera sees its back."""
 
-    def __init__(self, build, edges: bool = False):
-        self.build, self.edges = build, edges
+    def __init__(self, build, edges: bool = False, backfacing: bool = False):
+        self.build, self.edges, self.backfacing = build, edges, backfacing
 
 
 def _tex(nt, img, vector=None, interpolation="Linear", extension="REPEAT"):
@@ -243,6 +245,53 @@ def _adjust_cases() -> dict:
     }
 
 
+def _tilted_normal(nt):
+    """A unit world normal that tilts with the UV, from facing the camera (0, 0, 1) at the
+    centre to 73 degrees off it at the corners (Vector Math Normalize of (2u-1, 2v-1, 0.3)·k)."""
+    sep = _node(nt, "ShaderNodeSeparateXYZ", {"Vector": nt.nodes.new("ShaderNodeTexCoord").outputs["UV"]})
+    xyz = _node(nt, "ShaderNodeCombineXYZ", {"X": _spread(nt, sep.outputs[0], -1.0, 1.0),
+                                             "Y": _spread(nt, sep.outputs[1], -1.0, 1.0), "Z": 0.3})
+    return _node(nt, "ShaderNodeVectorMath", {"Vector": xyz.outputs[0]}, operation="NORMALIZE").outputs[0]
+
+
+def _view_cases() -> dict:
+    """Fresnel and Layer Weight: the orthographic camera's view is (0, 0, 1) on the whole plane,
+    so the angle comes from a tilted Normal input, or is 0 with the plane's own normal."""
+    alpha = lambda nt, i: _tex(nt, i["B"]).outputs["Alpha"]  # noqa: E731  in [0.2, 1]
+    A = lambda nt, i: _tex(nt, i["A"]).outputs["Color"]  # noqa: E731
+
+    def fresnel(nt, i, normal=True):
+        n = _node(nt, "ShaderNodeFresnel", {"IOR": _spread(nt, alpha(nt, i), 0.6, 3.0)})
+        if normal:
+            nt.links.new(_tilted_normal(nt), n.inputs["Normal"])
+        return n.outputs[0]
+
+    def layer(nt, i, out, normal=True):
+        n = _node(nt, "ShaderNodeLayerWeight", {"Blend": _spread(nt, alpha(nt, i), -0.1, 1.1)})
+        if normal:
+            nt.links.new(_tilted_normal(nt), n.inputs["Normal"])
+        return n.outputs[out]
+
+    def mixed(nt, i, out, normal=True):  # a Layer Weight output as a Mix factor between two colours
+        return _mix(nt, "MIX", A(nt, i), _combine(nt, 0.9, 0.4, 0.1), layer(nt, i, out, normal))
+
+    return {
+        "fresnel": Case(lambda nt, b, i: _combine(nt, fresnel(nt, i), 0.3, 0.1)),
+        "fresnel_plane_normal": Case(lambda nt, b, i: _mix(nt, "MULTIPLY", A(nt, i),
+                                                           _combine(nt, fresnel(nt, i, False), 0.5, 0.5), 1.0)),
+        "fresnel_backfacing": Case(lambda nt, b, i: _combine(nt, fresnel(nt, i), 0.3, fresnel(nt, i, False)),
+                                   backfacing=True),
+        "layer_weight_fresnel": Case(lambda nt, b, i: _combine(nt, layer(nt, i, "Fresnel"), 0.3, 0.1)),
+        "layer_weight_facing": Case(lambda nt, b, i: _combine(nt, layer(nt, i, "Facing"), 0.3, 0.1)),
+        "layer_weight_mix": Case(lambda nt, b, i: mixed(nt, i, "Facing")),
+        "layer_weight_backfacing": Case(lambda nt, b, i: _combine(nt, layer(nt, i, "Fresnel"), layer(nt, i, "Facing"),
+                                                                  layer(nt, i, "Fresnel", False)), backfacing=True),
+    }
+
+
+VIEW_CASES = tuple(_view_cases())
+
+
 def _ramp(nt, fac, interpolation, out="Color"):
     n = nt.nodes.new("ShaderNodeValToRGB")
     ramp = n.color_ramp
@@ -304,6 +353,7 @@ CASES.update({f"vector_{op}": Case(_vector_math_case(op), edges=op in ("SNAP", "
 CASES.update({f"image_{i}_{e}": Case(_image_case(i, e), edges=i == "Closest" or e == "REPEAT" and i != "Linear")
               for i in ("Closest", "Linear", "Cubic") for e in ("REPEAT", "EXTEND", "CLIP", "MIRROR")})
 CASES.update(_adjust_cases())
+CASES.update(_view_cases())
 
 
 def scene(hdri: str, name: str):
@@ -311,7 +361,19 @@ def scene(hdri: str, name: str):
     mat = _case_material(name, images())
     sc, plane = ts.plane_scene(hdri, mat, size=SIZE, name="hdribl_nodecase_scene")
     add_color_attribute(plane.data)
+    if CASES[name].backfacing:
+        reverse_face(plane.data)
     return sc, mat
+
+
+def reverse_face(mesh) -> None:
+    """The plane's face reversed (normal -Z; each corner keeps its UV and colour)."""
+    bm = bmesh.new()
+    bm.from_mesh(mesh)
+    bmesh.ops.reverse_faces(bm, faces=bm.faces[:])
+    bm.to_mesh(mesh)
+    bm.free()
+    mesh.update()
 
 
 def reference(mat) -> np.ndarray:
@@ -324,7 +386,12 @@ def reference(mat) -> np.ndarray:
     for _kind, _name in g.attributes:
         attrs.append(attribute_color(uv))
     imgs = [PIXELS[ref.key.split("|")[0].rsplit("_", 1)[1]] for ref in g.images]
-    out = ng.evaluate(g, ng.Surface(len(uv), uv=[uv] * len(g.uv_maps), attributes=attrs, images=imgs))
+    back = any(CASES[n].backfacing for n in CASES if mat.name == f"hdribl_nodecase_{n}")
+    # the camera looks down -Z: the eye is along +Z; the plane's normal is +Z, -Z reversed
+    nz = np.broadcast_to((0.0, 0.0, -1.0 if back else 1.0), (len(uv), 3))
+    out = ng.evaluate(g, ng.Surface(len(uv), uv=[uv] * len(g.uv_maps), attributes=attrs, images=imgs, normal=nz,
+                                    view=np.broadcast_to((0.0, 0.0, 1.0), (len(uv), 3)),
+                                    backfacing=np.full(len(uv), back)))
     e = out["emission"] if "emission" in out else np.broadcast_to(data.emission_color, (len(uv), 3))
     return e.reshape(SIZE, SIZE, 3) * data.emission_strength
 
@@ -357,6 +424,8 @@ def grid_scene(hdri: str, names) -> tuple:
     for k, (name, mat) in enumerate(zip(names, mats)):
         me = ts.plane_mesh(f"hdribl_nodecase_plane_{k}")
         add_color_attribute(me)
+        if CASES[name].backfacing:
+            reverse_face(me)
         me.materials.append(mat)
         ob = bpy.data.objects.new(f"hdribl_nodecase_{name}", me)
         i, j = k % cols, k // cols

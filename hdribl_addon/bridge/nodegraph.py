@@ -7,7 +7,8 @@ space), Color Attribute and Attribute (geometry), Mix (float, vector, colour wit
 and the legacy MixRGB, Math, Vector Math (the common operations), Separate / Combine Color (RGB,
 HSV, HSL) and XYZ and their legacy RGB / HSV nodes, Invert, Gamma, Bright/Contrast,
 Hue/Saturation/Value, Clamp, Map Range (float and vector), Color Ramp and RGB Curves (Cycles'
-257-entry tables), RGB and Value, Reroute, muted nodes and links (Blender's pass-through), and
+257-entry tables), Fresnel and Layer Weight (both outputs; an unlinked Normal is the surface's),
+RGB and Value, Reroute, muted nodes and links (Blender's pass-through), and
 group nodes (inlined). A link between sockets of different types converts as Cycles does
 (CONVERT). Anything else raises NotFollowed with a phrase that says what.
 """
@@ -245,6 +246,8 @@ class Translator:
             return self._color_ramp(node, out_sock, ctx)
         if t == "CURVE_RGB":
             return self._curves(node, ctx)
+        if t in ("FRESNEL", "LAYER_WEIGHT"):
+            return self._view_node(node, out_sock, ctx)
         if t == "VERTEX_COLOR":
             port = {"Color": 0, "Alpha": 3}[out_sock.identifier]
             return ng.out(b.attribute("COLOR", str(node.layer_name)), port)
@@ -253,6 +256,20 @@ class Translator:
                 raise NotFollowed(f"Attribute of type {node.attribute_type} (only Geometry)")
             return ng.out(b.attribute("GEOMETRY", str(node.attribute_name)), self._port(node, out_sock))
         raise NotFollowed(f"{label(node)} ({out_sock.name}): not followed")
+
+    def _view_node(self, node, out_sock, ctx: tuple):
+        """Fresnel (IOR) or Layer Weight (Blend; outputs Fresnel, Facing): Cycles' svm_node_fresnel /
+        svm_node_layer_weight, with the Normal input or, unlinked, the shading normal (sd->N)."""
+        fresnel = node.type == "FRESNEL"
+        x = self._in(node, "IOR" if fresnel else "Blend", ng.FLOAT, ctx)
+        nsock = _sock(node.inputs, "Normal")
+        if nsock is None or self._source(nsock, ctx)[0] is None:  # unlinked: sd->N, not the socket's value
+            normal = ng.out(self.b.node("SHADING_NORMAL"))
+        else:
+            normal = self.input(nsock, ng.VECTOR, ctx)
+        if fresnel:
+            return ng.out(self.b.node("FRESNEL", (), (x, normal)))
+        return ng.out(self.b.node("LAYER_WEIGHT", (), (x, normal)), 0 if out_sock.identifier == "Fresnel" else 1)
 
     def _group(self, node, out_sock, ctx: tuple):
         tree = node.node_tree

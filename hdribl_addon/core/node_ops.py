@@ -543,3 +543,51 @@ def convert(src: str, dst: str, x):
     if dst == "FLOAT":
         return x @ LUMA if src == "COLOR" else x.mean(-1)
     return np.repeat(x[..., None], 3, -1)
+
+
+# --- Fresnel and Layer Weight (kernel/svm/fresnel.h, closure/bsdf_util.h) ----------------------
+
+def fresnel_dielectric_cos(cos_i, eta):
+    """closure/bsdf_util.h fresnel_dielectric_cos: the unpolarised dielectric reflectance at
+    |cos_i| for the relative index ``eta``, without the refracted direction; 1 under total
+    internal reflection (g <= 0)."""
+    c = np.abs(_v(cos_i))
+    eta = _v(eta)
+    g2 = eta * eta - 1.0 + c * c
+    g = np.sqrt(np.maximum(g2, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = (g - c) / (g + c)
+        b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0)
+        f = 0.5 * a * a * (1.0 + b * b)
+    return np.where(g2 > 0.0, f, 1.0)
+
+
+def _cos_view(normal, view):
+    """dot(sd->wi, N): the normal as given (Cycles does not normalise a linked Normal input)."""
+    return np.sum(_v(normal) * _v(view), -1)
+
+
+def fresnel(ior, normal, view, backfacing):
+    """svm_node_fresnel: eta = max(IOR, 1e-5), inverted on a back face; F(dot(wi, N), eta) with
+    ``view`` wi (unit, surface -> eye) and ``normal`` N (the Normal input, or sd->N: the shading
+    normal turned towards the eye on a back face)."""
+    eta = np.maximum(_v(ior), 1e-5)
+    eta = np.where(backfacing, 1.0 / eta, eta)
+    return fresnel_dielectric_cos(_cos_view(normal, view), eta)
+
+
+def layer_weight(blend, normal, view, backfacing):
+    """svm_node_layer_weight -> (Fresnel, Facing). Fresnel: eta = max(1 - blend, 1e-5), 1 / eta
+    on a front face (eta on a back face). Facing: 1 - |dot(wi, N)|^e with e = 2 blend below 0.5,
+    0.5 / (1 - blend) above (blend clamped to [0, 1 - 1e-5]; e = 1 at exactly 0.5)."""
+    blend = _v(blend)
+    eta = np.maximum(1.0 - blend, 1e-5)
+    eta = np.where(backfacing, eta, 1.0 / eta)
+    cos = _cos_view(normal, view)
+    fres = fresnel_dielectric_cos(cos, eta)
+    b = np.clip(blend, 0.0, 1.0 - 1e-5)
+    e = np.where(b < 0.5, 2.0 * b, 0.5 / (1.0 - b))
+    e = np.where(blend == 0.5, 1.0, e)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        facing = 1.0 - np.power(np.abs(cos), e)
+    return fres, facing

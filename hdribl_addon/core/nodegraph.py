@@ -32,6 +32,10 @@ The operations (``OPS``: argument types, output types) and their options (``prop
     COLOR_RAMP (interpolate)               FLOAT, table (n x 4) -> COLOR, FLOAT alpha
     CURVE_RGB (extrapolate)                FLOAT, COLOR, table (n x 4), range (min x, max x) -> COLOR
     CONVERT (from type, to type)           a link between sockets of different types
+    SHADING_NORMAL                         -> VECTOR: Cycles' sd->N (the unit normal, towards the eye on a back face)
+    FRESNEL                                FLOAT ior, VECTOR normal -> FLOAT
+    LAYER_WEIGHT                           FLOAT blend, VECTOR normal -> FLOAT fresnel, FLOAT facing
+The last three read the view direction and the back-facing flag (VIEW_OPS; Surface.view).
 """
 from __future__ import annotations
 
@@ -79,9 +83,14 @@ OPS = {
     "COLOR_RAMP": ((F, TABLE), (C, F)),
     "CURVE_RGB": ((F, C, TABLE, TABLE), (C,)),
     "CONVERT": ((None,), (None,)),
+    "SHADING_NORMAL": ((), (V,)),
+    "FRESNEL": ((F, V), (F,)),
+    "LAYER_WEIGHT": ((F, V), (F, F)),
 }
 # operations whose value varies over the surface (what constant folding must keep)
-VARYING = {"UV", "ATTRIBUTE", "TEX_IMAGE", "NORMAL_MAP"}
+VARYING = {"UV", "ATTRIBUTE", "TEX_IMAGE", "NORMAL_MAP", "SHADING_NORMAL", "FRESNEL", "LAYER_WEIGHT"}
+# operations that read the view direction / back-facing flag (the shader's GRAPH_VIEW)
+VIEW_OPS = {"SHADING_NORMAL", "FRESNEL", "LAYER_WEIGHT"}
 # the largest number of each per material: the mesh shader's attribute slots (gpu/materials.py)
 MAX_UV_MAPS = 4
 MAX_ATTRIBUTES = 4
@@ -355,7 +364,9 @@ class Surface:
     """What a graph reads per pixel, for :func:`evaluate` (all (P, …) float64): ``uv`` by UV map
     index of NodeGraph.uv_maps (P, 2); ``attributes`` by attribute index (P, 4) RGBA; ``images``
     by image index (h, w, 4) texels, rows bottom-up; ``normal`` the unit world normal (P, 3);
-    ``tangent`` the world tangent frame (P, 4) (core/textures.py world_tangent)."""
+    ``tangent`` the world tangent frame (P, 4) (core/textures.py world_tangent); ``view`` the
+    unit direction surface -> eye (P, 3) (Cycles' sd->wi) and ``backfacing`` (P,) bool, for
+    Fresnel and Layer Weight (None: the eye along the normal, front faces)."""
 
     size: int
     uv: list = field(default_factory=list)
@@ -363,6 +374,8 @@ class Surface:
     images: list = field(default_factory=list)
     normal: np.ndarray | None = None
     tangent: np.ndarray | None = None
+    view: np.ndarray | None = None
+    backfacing: np.ndarray | None = None
 
 
 def _const_value(graph: NodeGraph, ref) -> np.ndarray:
@@ -435,6 +448,15 @@ def _eval_node(graph: NodeGraph, node: Node, value, size: int, surface: Surface 
         return (ops.curve_rgb(a[2].reshape(-1, 4), a[3][0], a[3][1], p[0], a[0], a[1]),)
     if op == "CONVERT":
         return (ops.convert(p[0], p[1], a[0]),)
+    if op in VIEW_OPS:
+        n = np.broadcast_to(surface.normal, full + (3,))
+        view = n if surface.view is None else np.broadcast_to(surface.view, full + (3,))
+        back = np.zeros(full, bool) if surface.backfacing is None else np.broadcast_to(surface.backfacing, full)
+        if op == "SHADING_NORMAL":
+            return (np.where(back[:, None], -n, n),)
+        if op == "FRESNEL":
+            return (ops.fresnel(a[0], a[1], view, back),)
+        return ops.layer_weight(a[0], a[1], view, back)
     raise ValueError(f"unknown node operation {op!r}")
 
 

@@ -307,6 +307,8 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         defines += [(f"GRAPH_COL{k}", 1) for k in range(prog.attributes)]
         vertex_in += tuple((2 + k, "VEC2", f"uv{k}") for k in range(prog.uv_maps))
         varyings += tuple(("VEC2", f"v_uv{k}") for k in range(prog.uv_maps))
+        if prog.view:  # Fresnel, Layer Weight (node_view.glsl)
+            defines.append(("GRAPH_VIEW", 1))
         if prog.tangent:
             defines.append(("GRAPH_TANGENT", 1))
             vertex_in += ((2 + ng.MAX_UV_MAPS, "VEC4", "tan"),)
@@ -320,7 +322,7 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
     graph_sources = ()
     if prog is not None:
         sl.register_source(prog.name, prog.source)
-        graph_sources = ("node_ops.glsl", prog.name)
+        graph_sources = ("node_ops.glsl",) + (("node_view.glsl",) if prog.view else ()) + (prog.name,)
     return sl.ShaderSpec(
         name="hdribl_mesh",
         sources=probe_gpu.PROBE_SOURCES + (probe_gpu.IRRADIANCE_SOURCES if irr else ())

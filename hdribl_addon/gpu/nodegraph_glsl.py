@@ -13,7 +13,8 @@ What ``surface_graph()`` reads and writes (shaders/material/surface_inputs.glsl 
 g_N (the unit interpolated world normal) and g_T (world_tan) for Normal Map nodes; it sets
 g_color, g_roughness, g_metallic, g_emission, g_alpha, g_normal for the outputs the graph has
 (defines GRAPH_COLOR, ...), each made finite (graph_finite), the colour clamped to >= 0 and
-the normal normalised (g_N where it is zero).
+the normal normalised (g_N where it is zero). A graph with Fresnel or Layer Weight nodes
+(GraphProgram.view: GRAPH_VIEW) also reads g_V and g_backfacing (shaders/material/node_view.glsl).
 """
 from __future__ import annotations
 
@@ -31,7 +32,8 @@ class GraphProgram:
     """The GLSL of one graph shape: ``source`` (defines nothing; gpu/materials.py declares
     the defines, samplers, attributes and varyings from the counts here), ``name`` (a file
     name unique to the source, for gpu/shader_lib.py), the graph's output names, and how many
-    vec4 constant rows, images, UV maps and attributes it reads, and whether it reads tangents."""
+    vec4 constant rows, images, UV maps and attributes it reads, whether it reads tangents, and
+    whether it reads the view (Fresnel, Layer Weight: node_view.glsl)."""
 
     source: str
     name: str
@@ -41,6 +43,7 @@ class GraphProgram:
     uv_maps: int
     attributes: int
     tangent: bool
+    view: bool = False
 
 
 def _b(x) -> str:
@@ -137,6 +140,12 @@ class _Writer:
         if op == "CURVE_RGB":
             n = ng.const_rows(self.graph.consts[node.args[2][1]])
             return [f"node_curve_rgb({a[2]}, {n}, GRAPH_CONST({a[3]}).xy, {_b(p[0])}, {a[0]}, {a[1]})"]
+        if op == "SHADING_NORMAL":
+            return ["(g_backfacing ? -g_N : g_N)"]
+        if op == "FRESNEL":
+            return [f"node_fresnel({a[0]}, {a[1]})"]
+        if op == "LAYER_WEIGHT":
+            return [f"node_layer_weight_fresnel({a[0]}, {a[1]})", f"node_layer_weight_facing({a[0]}, {a[1]})"]
         if op == "CONVERT":
             src, dst = p
             if dst == ng.FLOAT:
@@ -173,7 +182,8 @@ def _program(graph: ng.NodeGraph) -> GraphProgram:
     return GraphProgram(source=src, name=f"graph_{digest}.glsl", outputs=graph.names,
                         const_rows=int(graph.const_block().shape[0]), images=len(graph.images),
                         uv_maps=len(graph.uv_maps), attributes=len(graph.attributes),
-                        tangent=graph.tangent_map is not None)
+                        tangent=graph.tangent_map is not None,
+                        view=any(n.op in ng.VIEW_OPS for n in graph.nodes))
 
 
 _BY_SHAPE: dict = {}

@@ -24,6 +24,14 @@ void main()
 #else
   g_T = vec4(1.0, 0.0, 0.0, 1.0);
 #endif
+#ifdef GRAPH_VIEW
+  { /* Fresnel, Layer Weight (node_view.glsl): the eye direction and the inside flag below */
+    vec3 v0 = cam_pos.w > 0.0 ? normalize(world_pos - cam_pos.xyz) : normalize(cam_pos.xyz);
+    vec3 ng0 = cross(dFdx(world_pos), dFdy(world_pos));
+    g_backfacing = dot(ng0, g_N) < 0.0 ? dot(ng0, v0) < 0.0 : dot(ng0, v0) > 0.0;
+    g_V = -v0;
+  }
+#endif
   surface_graph();
 #endif
 #if defined(GRAPH_ALPHA) && !defined(ALPHA_BLEND)
