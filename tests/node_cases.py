@@ -66,10 +66,11 @@ def add_color_attribute(mesh, name: str = "Col") -> None:
 
 class Case:
     """One graph: ``build(nt, bsdf, imgs)`` returns the socket to link into Emission Color.
-    ``backfacing``: the plane's face reversed (its normal -Z), so the camera sees its back."""
+    ``backfacing``: the plane's face reversed (its normal -Z), so the camera sees its back.
+    ``tol``: the largest error against Cycles where its own differentials set it (Bump)."""
 
-    def __init__(self, build, edges: bool = False, backfacing: bool = False):
-        self.build, self.edges, self.backfacing = build, edges, backfacing
+    def __init__(self, build, edges: bool = False, backfacing: bool = False, tol: float | None = None):
+        self.build, self.edges, self.backfacing, self.tol = build, edges, backfacing, tol
 
 
 def _tex(nt, img, vector=None, interpolation="Linear", extension="REPEAT"):
@@ -292,6 +293,57 @@ def _view_cases() -> dict:
 VIEW_CASES = tuple(_view_cases())
 
 
+def _uv_height(nt):
+    """A smooth height of the UV: 0.08 sin(4 pi u) + 0.05 cos(2 pi (u + v)) (Math nodes)."""
+    sep = _node(nt, "ShaderNodeSeparateXYZ", {"Vector": nt.nodes.new("ShaderNodeTexCoord").outputs["UV"]})
+    u, v = sep.outputs[0], sep.outputs[1]
+    a = _math(nt, "MULTIPLY", _math(nt, "SINE", _math(nt, "MULTIPLY", u, 4 * np.pi)), 0.08)
+    b = _math(nt, "MULTIPLY", _math(nt, "COSINE", _math(nt, "MULTIPLY", _math(nt, "ADD", u, v), 2 * np.pi)), 0.05)
+    return _math(nt, "ADD", a, b)
+
+
+def _as_color(nt, n):
+    """A unit normal shown as a colour: 0.5 + 0.5 n (Vector Math Multiply Add)."""
+    return _node(nt, "ShaderNodeVectorMath", {"Vector": n, "Vector_001": (0.5, 0.5, 0.5), "Vector_002": (0.5, 0.5, 0.5)},
+                 operation="MULTIPLY_ADD").outputs[0]
+
+
+def _bump(nt, height, strength=1.0, distance=1.0, invert=False, filter_width=0.01, normal=None):
+    inputs = {"Strength": strength, "Distance": distance, "Height": height}
+    n = _node(nt, "ShaderNodeBump", inputs, invert=invert)
+    fw = next((s for s in n.inputs if s.identifier == "Filter Width"), None)
+    if fw is not None:
+        fw.default_value = filter_width
+    if normal is not None:
+        nt.links.new(normal, n.inputs["Normal"])
+    return n.outputs[0]
+
+
+def _bump_cases() -> dict:
+    """Bump's normal shown as the emission colour (_as_color), of a smooth height: Math of the
+    UV, or an image read with Cubic interpolation (smooth between texels). A filter width of
+    0.01 pixel (0.1: Blender's default) keeps Cycles' finite differences, taken along other
+    axes than ours, within 1e-3 of the derivative."""
+    red = lambda nt, i: _sep(nt, _tex(nt, i["A"], interpolation="Cubic").outputs["Color"])[0]  # noqa: E731
+    # measured against Cycles (Blender 5.0.1): max 2.8e-4 at a filter width of 0.01 (1.0e-3 seen
+    # from behind), 1.7e-3 at 0.1 (the finite differences' own error); bounds 3x
+    tol = 1e-3
+    return {
+        "bump": Case(lambda nt, b, i: _as_color(nt, _bump(nt, _uv_height(nt))), tol=tol),
+        "bump_invert_strength": Case(lambda nt, b, i: _as_color(nt, _bump(nt, _uv_height(nt), 0.6, 0.5, True)),
+                                     tol=tol),
+        "bump_image": Case(lambda nt, b, i: _as_color(nt, _bump(nt, red(nt, i), distance=0.3)), tol=tol),
+        "bump_normal_input": Case(lambda nt, b, i: _as_color(nt, _bump(nt, _uv_height(nt), 0.8, 0.7,
+                                                                       normal=_tilted_normal(nt))), tol=tol),
+        "bump_backfacing": Case(lambda nt, b, i: _as_color(nt, _bump(nt, _uv_height(nt))), backfacing=True, tol=3e-3),
+        "bump_filter_width_default": Case(lambda nt, b, i: _as_color(nt, _bump(nt, _uv_height(nt), filter_width=0.1)),
+                                          tol=5e-3),
+    }
+
+
+BUMP_CASES = tuple(_bump_cases())
+
+
 def _ramp(nt, fac, interpolation, out="Color"):
     n = nt.nodes.new("ShaderNodeValToRGB")
     ramp = n.color_ramp
@@ -354,6 +406,7 @@ CASES.update({f"image_{i}_{e}": Case(_image_case(i, e), edges=i == "Closest" or 
               for i in ("Closest", "Linear", "Cubic") for e in ("REPEAT", "EXTEND", "CLIP", "MIRROR")})
 CASES.update(_adjust_cases())
 CASES.update(_view_cases())
+CASES.update(_bump_cases())
 
 
 def scene(hdri: str, name: str):
@@ -382,18 +435,30 @@ def reference(mat) -> np.ndarray:
     assert data.ignored == (), data.ignored
     g = data.graph
     uv = ts.pixel_uvs(SIZE).reshape(-1, 2)
-    attrs = []
-    for _kind, _name in g.attributes:
-        attrs.append(attribute_color(uv))
     imgs = [PIXELS[ref.key.split("|")[0].rsplit("_", 1)[1]] for ref in g.images]
     back = any(CASES[n].backfacing for n in CASES if mat.name == f"hdribl_nodecase_{n}")
-    # the camera looks down -Z: the eye is along +Z; the plane's normal is +Z, -Z reversed
-    nz = np.broadcast_to((0.0, 0.0, -1.0 if back else 1.0), (len(uv), 3))
-    out = ng.evaluate(g, ng.Surface(len(uv), uv=[uv] * len(g.uv_maps), attributes=attrs, images=imgs, normal=nz,
-                                    view=np.broadcast_to((0.0, 0.0, 1.0), (len(uv), 3)),
-                                    backfacing=np.full(len(uv), back)))
+    out = ng.evaluate(g, plane_surface(g, uv, imgs, back))
     e = out["emission"] if "emission" in out else np.broadcast_to(data.emission_color, (len(uv), 3))
     return e.reshape(SIZE, SIZE, 3) * data.emission_strength
+
+
+def plane_surface(g, uv: np.ndarray, imgs: list, back: bool, offsets: bool = True) -> ng.Surface:
+    """What the graph reads on the plane at ``uv`` (P, 2): the camera looks down -Z, so the eye
+    is along +Z; the plane's normal is +Z (-Z reversed); one pixel is 2 / SIZE along X or Y in
+    the world and 1 / SIZE in u or v, so the Surface t pixels away is the one at uv + t / SIZE."""
+    p = len(uv)
+    step = 2.0 / SIZE
+
+    def offset(axis, t):
+        moved = uv.copy()
+        moved[:, axis] += t / SIZE
+        return plane_surface(g, moved, imgs, back, offsets=False)
+
+    return ng.Surface(p, uv=[uv] * len(g.uv_maps), attributes=[attribute_color(uv) for _a in g.attributes],
+                      images=imgs, normal=np.broadcast_to((0.0, 0.0, -1.0 if back else 1.0), (p, 3)),
+                      view=np.broadcast_to((0.0, 0.0, 1.0), (p, 3)), backfacing=np.full(p, back),
+                      dpdx=np.broadcast_to((step, 0.0, 0.0), (p, 3)), dpdy=np.broadcast_to((0.0, step, 0.0), (p, 3)),
+                      offset=offset if offsets else None)
 
 
 def errors(ours: np.ndarray, ref: np.ndarray) -> np.ndarray:

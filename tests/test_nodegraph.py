@@ -545,11 +545,11 @@ def test_what_is_not_followed_is_named(addon):
     mix.data_type = "RGBA"
     nt.links.new(nt.nodes.new("ShaderNodeTexChecker").outputs["Color"], mix.inputs[6])
     nt.links.new(mix.outputs[2], bsdf.inputs["Base Color"])
-    nt.links.new(nt.nodes.new("ShaderNodeFresnel").outputs[0], bsdf.inputs["Roughness"])
+    nt.links.new(nt.nodes.new("ShaderNodeWireframe").outputs[0], bsdf.inputs["Roughness"])
     m = bridge.material_data(mat)
     text = " | ".join(m.ignored)
     for what in ("Emission Color <- Vector Math: Vector Math REFRACT", "Base Color <- Mix: Checker Texture (Color)",
-                 "Roughness <- Fresnel"):
+                 "Roughness <- Wireframe"):
         assert what in text, (what, text)
     assert len(m.ignored) == 3 and m.graph is None
 

@@ -32,8 +32,12 @@ def test_fp64_graph_is_what_cycles_renders(cycles_grid, name):
     # Divide, Pingpong: fp32 quotients near a jump), no pixel above 1e-3 (one case per render
     # instead: max 2.1e-4, one vector_WRAP pixel of 1024 at 2.2e-3, at a wrap). Bounds: median
     # 2e-6 (5x), max 5e-4 (6x), edge cases 2 % of the pixels above 1e-3.
+    case = nc.CASES[name]
+    if case.tol is not None:  # Bump at Blender's filter width: Cycles' own finite differences
+        assert err.max() <= case.tol
+        return
     assert np.median(err) <= 2e-6
-    if nc.CASES[name].edges:
+    if case.edges:
         assert wrong <= 0.02
     else:
         assert err.max() <= 5e-4

@@ -40,6 +40,10 @@ def test_graph_on_the_gpu_is_its_fp64_twin(addon, name):
     # most), max <= 6.0e-5 (Logarithm, Divide, Modulo: fp32 quotients), 0 pixels above 1e-3
     # except mapping_linked_rotation (0.49 %, max 1.5e-3: the mip level, see node_cases.py).
     # Bounds: median 3e-6 (4x), max 2e-4 (3x), edge cases 2 % of the pixels above 1e-3 (4x).
+    if nc.CASES[name].tol is not None:
+        # Bump: its height's differences over 0.01 pixel in fp32, measured max 1.6e-4 (bound 3x)
+        assert err.max() <= 5e-4
+        return
     assert np.median(err) <= 3e-6
     if nc.CASES[name].edges:
         assert wrong <= 0.02

@@ -187,7 +187,9 @@ def test_tangents_and_named_uv_maps(addon):
 def _ignoring_material():
     mat, nt, bsdf, out = ts.principled("hdribl_ignoring")
     nt.links.new(nt.nodes.new("ShaderNodeTexNoise").outputs["Color"], bsdf.inputs["Base Color"])
-    nt.links.new(nt.nodes.new("ShaderNodeBump").outputs["Normal"], bsdf.inputs["Normal"])
+    bump = nt.nodes.new("ShaderNodeBump")  # followed, but not its height here
+    nt.links.new(nt.nodes.new("ShaderNodeTexNoise").outputs["Fac"], bump.inputs["Height"])
+    nt.links.new(bump.outputs["Normal"], bsdf.inputs["Normal"])
     nt.links.new(nt.nodes.new("ShaderNodeValue").outputs["Value"], bsdf.inputs["Coat Weight"])
     img = ts.image("hdribl_ignored_tex", np.full((4, 4, 4), 0.5))
     generated = nt.nodes.new("ShaderNodeTexCoord").outputs["Generated"]

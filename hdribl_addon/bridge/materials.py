@@ -75,7 +75,8 @@ def shader_graph(shader, output) -> tuple:
     consts = {}
     if graph is not None:
         consts = {k: v for k, v in nodegraph.constant_outputs(graph).items() if k not in nodegraph.NORMAL_OUTPUTS}
-        graph = graph.without(*consts) if consts else graph
+        drop = tuple(consts) + nodegraph.plain_normals(graph)
+        graph = graph.without(*drop) if drop else graph
     return graph, consts, tuple(ignored)
 
 

@@ -8,7 +8,7 @@ and the legacy MixRGB, Math, Vector Math (the common operations), Separate / Com
 HSV, HSL) and XYZ and their legacy RGB / HSV nodes, Invert, Gamma, Bright/Contrast,
 Hue/Saturation/Value, Clamp, Map Range (float and vector), Color Ramp and RGB Curves (Cycles'
 257-entry tables), Fresnel and Layer Weight (both outputs; an unlinked Normal is the surface's),
-RGB and Value, Reroute, muted nodes and links (Blender's pass-through), and
+Bump (Strength, Distance, Invert, Height, Normal; a fixed Filter Width), RGB and Value, Reroute, muted nodes and links (Blender's pass-through), and
 group nodes (inlined). A link between sockets of different types converts as Cycles does
 (CONVERT). Anything else raises NotFollowed with a phrase that says what.
 """
@@ -246,6 +246,8 @@ class Translator:
             return self._color_ramp(node, out_sock, ctx)
         if t == "CURVE_RGB":
             return self._curves(node, ctx)
+        if t == "BUMP":
+            return self._bump(node, ctx)
         if t in ("FRESNEL", "LAYER_WEIGHT"):
             return self._view_node(node, out_sock, ctx)
         if t == "VERTEX_COLOR":
@@ -257,16 +259,39 @@ class Translator:
             return ng.out(b.attribute("GEOMETRY", str(node.attribute_name)), self._port(node, out_sock))
         raise NotFollowed(f"{label(node)} ({out_sock.name}): not followed")
 
+    def _normal_in(self, node, ctx: tuple):
+        """A node's Normal input, or, unlinked, the shading normal (sd->N, not the socket's value)."""
+        nsock = _sock(node.inputs, "Normal")
+        if nsock is None or self._source(nsock, ctx)[0] is None:
+            return ng.out(self.b.node("SHADING_NORMAL"))
+        return self.input(nsock, ng.VECTOR, ctx)
+
+    def _bump(self, node, ctx: tuple):
+        """Cycles' svm_node_set_bump; an unlinked Height makes it a no-op (its Normal). The Filter
+        Width (Blender 4.2+; before, Cycles' full differential: 1) is a fixed value there too."""
+        normal = self._normal_in(node, ctx)
+        hsock = _sock(node.inputs, "Height")
+        if hsock is None or self._source(hsock, ctx)[0] is None:
+            return normal
+        fw = 1.0
+        fsock = _sock(node.inputs, "Filter Width")
+        if fsock is not None:
+            src = self._source(fsock, ctx)
+            if src[0] is not None:
+                raise NotFollowed("Bump Filter Width from a link (Blender takes a fixed value)")
+            fw = float(src[1].default_value)
+            if not math.isfinite(fw):
+                raise NotFollowed("Bump Filter Width not finite")
+        args = (self._in(node, "Strength", ng.FLOAT, ctx), self._in(node, "Distance", ng.FLOAT, ctx),
+                self.input(hsock, ng.FLOAT, ctx), normal)
+        return ng.out(self.b.node("BUMP", (bool(node.invert), fw), args))
+
     def _view_node(self, node, out_sock, ctx: tuple):
         """Fresnel (IOR) or Layer Weight (Blend; outputs Fresnel, Facing): Cycles' svm_node_fresnel /
         svm_node_layer_weight, with the Normal input or, unlinked, the shading normal (sd->N)."""
         fresnel = node.type == "FRESNEL"
         x = self._in(node, "IOR" if fresnel else "Blend", ng.FLOAT, ctx)
-        nsock = _sock(node.inputs, "Normal")
-        if nsock is None or self._source(nsock, ctx)[0] is None:  # unlinked: sd->N, not the socket's value
-            normal = ng.out(self.b.node("SHADING_NORMAL"))
-        else:
-            normal = self.input(nsock, ng.VECTOR, ctx)
+        normal = self._normal_in(node, ctx)
         if fresnel:
             return ng.out(self.b.node("FRESNEL", (), (x, normal)))
         return ng.out(self.b.node("LAYER_WEIGHT", (), (x, normal)), 0 if out_sock.identifier == "Fresnel" else 1)

@@ -591,3 +591,33 @@ def layer_weight(blend, normal, view, backfacing):
     with np.errstate(divide="ignore", invalid="ignore"):
         facing = 1.0 - np.power(np.abs(cos), e)
     return fres, facing
+
+
+# --- Bump (kernel/svm/displace.h svm_node_set_bump) -----------------------------------------
+
+def bump(strength, distance, invert: bool, h_c, h_x, h_y, normal, dpdx, dpdy, backfacing=False):
+    """svm_node_set_bump: the height ``h_c`` at the point and ``h_x``, ``h_y`` at the points
+    ``dpdx``, ``dpdy`` away on the surface (Cycles: its ray differentials times the filter
+    width); with R_x = dP_y x N, R_y = N x dP_x and det = dP_x . R_x (Mikkelsen's surface
+    gradient), N' = normalize(|det| N - d sign(det) ((h_x - h_c) R_x + (h_y - h_c) R_y)), d the
+    Distance (negated by Invert); then normalize(s N' + (1 - s) N) for the strength s = max(s,
+    0). N: the Normal input (sd->N, towards the eye on a back face, where it is unlinked); N'
+    = N where the first normalisation has nothing to normalise. For a height linear on the
+    surface, N' = normalize(N - d grad h) whatever the differentials. On a back face d changes
+    sign (measured in Cycles; EEVEE's node_bump does the same): the height is along the outward
+    normal, so seen from behind the bump turns the other way."""
+    n = _v(normal)
+    a, b = _v(dpdx), _v(dpdy)
+    rx, ry = np.cross(b, n), np.cross(n, a)
+    det = np.sum(a * rx, -1)
+    surfgrad = (_v(h_x) - h_c)[..., None] * rx + (_v(h_y) - h_c)[..., None] * ry
+    d = -_v(distance) if invert else _v(distance)
+    d = np.where(backfacing, -d, d)
+    s = np.maximum(_v(strength), 0.0)
+    m = np.abs(det)[..., None] * n - (d * np.sign(det))[..., None] * surfgrad
+    length = np.linalg.norm(m, axis=-1, keepdims=True)
+    zero = length[..., 0] == 0.0  # safe_normalize's zero: the input normal
+    m = np.where(zero[..., None], n, m / np.where(length > 0.0, length, 1.0))
+    mixed = s[..., None] * m + (1.0 - s[..., None]) * n
+    mixed = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
+    return np.where(zero[..., None], n, mixed)

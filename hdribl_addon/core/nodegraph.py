@@ -36,6 +36,10 @@ The operations (``OPS``: argument types, output types) and their options (``prop
     FRESNEL                                FLOAT ior, VECTOR normal -> FLOAT
     LAYER_WEIGHT                           FLOAT blend, VECTOR normal -> FLOAT fresnel, FLOAT facing
 The last three read the view direction and the back-facing flag (VIEW_OPS; Surface.view).
+    BUMP (invert, filter width)            FLOAT strength, FLOAT distance, FLOAT height, VECTOR normal -> VECTOR
+BUMP reads its height at the point and at two points a filter width of a pixel away along the
+image's axes (Surface.offset; the shader: the height's nodes again at the UVs and attributes
+moved by that much of their screen derivatives), as Cycles evaluates it at its differentials.
 """
 from __future__ import annotations
 
@@ -86,9 +90,10 @@ OPS = {
     "SHADING_NORMAL": ((), (V,)),
     "FRESNEL": ((F, V), (F,)),
     "LAYER_WEIGHT": ((F, V), (F, F)),
+    "BUMP": ((F, F, F, V), (V,)),
 }
 # operations whose value varies over the surface (what constant folding must keep)
-VARYING = {"UV", "ATTRIBUTE", "TEX_IMAGE", "NORMAL_MAP", "SHADING_NORMAL", "FRESNEL", "LAYER_WEIGHT"}
+VARYING = {"UV", "ATTRIBUTE", "TEX_IMAGE", "NORMAL_MAP", "SHADING_NORMAL", "FRESNEL", "LAYER_WEIGHT", "BUMP"}
 # operations that read the view direction / back-facing flag (the shader's GRAPH_VIEW)
 VIEW_OPS = {"SHADING_NORMAL", "FRESNEL", "LAYER_WEIGHT"}
 # the largest number of each per material: the mesh shader's attribute slots (gpu/materials.py)
@@ -366,7 +371,10 @@ class Surface:
     by image index (h, w, 4) texels, rows bottom-up; ``normal`` the unit world normal (P, 3);
     ``tangent`` the world tangent frame (P, 4) (core/textures.py world_tangent); ``view`` the
     unit direction surface -> eye (P, 3) (Cycles' sd->wi) and ``backfacing`` (P,) bool, for
-    Fresnel and Layer Weight (None: the eye along the normal, front faces)."""
+    Fresnel and Layer Weight (None: the eye along the normal, front faces); ``dpdx``, ``dpdy``
+    the world position's change over one pixel along the image's x and y (P, 3), and
+    ``offset(axis, t)`` the Surface at the points t pixels away along that axis (0: x, 1: y),
+    for Bump (None: a Bump passes its normal through)."""
 
     size: int
     uv: list = field(default_factory=list)
@@ -376,6 +384,9 @@ class Surface:
     tangent: np.ndarray | None = None
     view: np.ndarray | None = None
     backfacing: np.ndarray | None = None
+    dpdx: np.ndarray | None = None
+    dpdy: np.ndarray | None = None
+    offset: object = None
 
 
 def _const_value(graph: NodeGraph, ref) -> np.ndarray:
@@ -448,6 +459,14 @@ def _eval_node(graph: NodeGraph, node: Node, value, size: int, surface: Surface 
         return (ops.curve_rgb(a[2].reshape(-1, 4), a[3][0], a[3][1], p[0], a[0], a[1]),)
     if op == "CONVERT":
         return (ops.convert(p[0], p[1], a[0]),)
+    if op == "BUMP":
+        n = a[3]
+        if surface.offset is None or surface.dpdx is None:
+            return (n,)
+        fw = p[1]
+        hx, hy = (_height_at(graph, node.args[2], surface.offset(axis, fw), size) for axis in (0, 1))
+        back = False if surface.backfacing is None else np.broadcast_to(surface.backfacing, full)
+        return (ops.bump(a[0], a[1], p[0], a[2], hx, hy, n, fw * surface.dpdx, fw * surface.dpdy, back),)
     if op in VIEW_OPS:
         n = np.broadcast_to(surface.normal, full + (3,))
         view = n if surface.view is None else np.broadcast_to(surface.view, full + (3,))
@@ -458,6 +477,38 @@ def _eval_node(graph: NodeGraph, node: Node, value, size: int, surface: Surface 
             return (ops.fresnel(a[0], a[1], view, back),)
         return ops.layer_weight(a[0], a[1], view, back)
     raise ValueError(f"unknown node operation {op!r}")
+
+
+def _cone(graph: NodeGraph, ref) -> list[int]:
+    """The nodes ``ref`` reads, directly or not, in graph order."""
+    seen, stack = set(), [ref]
+    while stack:
+        r = stack.pop()
+        if r[0] == "n" and r[1] not in seen:
+            seen.add(r[1])
+            stack.extend(graph.nodes[r[1]].args)
+    return sorted(seen)
+
+
+def reads_shading_normal(graph: NodeGraph, ref) -> bool:
+    """Whether ``ref`` reads the shading normal (sd->N, towards the eye on a back face): a
+    normal output that does is turned outward on back faces, like the Normal Map's, before the
+    shader turns the normal towards the eye (mesh_frag.glsl)."""
+    return any(graph.nodes[i].op == "SHADING_NORMAL" for i in _cone(graph, ref))
+
+
+def _height_at(graph: NodeGraph, ref, surface: Surface, size: int) -> np.ndarray:
+    """A Bump's height ``ref`` on another ``surface`` (its nodes evaluated again there; a Bump
+    among them, on a surface without offsets, passes its normal through)."""
+    values: dict = {}
+
+    def value(r):
+        return values[r] if r[0] == "n" else _const_value(graph, r)
+
+    for i in _cone(graph, ref):
+        for port, v in enumerate(_eval_node(graph, graph.nodes[i], value, size, surface)):
+            values[out(i, port)] = np.asarray(v, np.float64)
+    return np.broadcast_to(value(ref), (size,))
 
 
 def finite(x: np.ndarray, lo: float = -1e30, hi: float = 1e30) -> np.ndarray:
@@ -488,6 +539,8 @@ def evaluate(graph: NodeGraph, surface: Surface) -> dict:
         if name == "color":
             v = np.maximum(v, 0.0)
         elif name in NORMAL_OUTPUTS:
+            if surface.backfacing is not None and reads_shading_normal(graph, r):
+                v = np.where(np.broadcast_to(surface.backfacing, (size,))[:, None], -v, v)  # outward
             length = np.linalg.norm(v, axis=-1, keepdims=True)
             v = np.where(length > 1e-20, v / np.maximum(length, 1e-300), surface.normal)
         result[name] = v
@@ -506,6 +559,13 @@ def constant_outputs(graph: NodeGraph) -> dict:
                 v = np.maximum(v, 0.0)
             out_[name] = float(v[0]) if v.size == 1 else tuple(float(x) for x in v[:3])
     return out_
+
+
+def plain_normals(graph: NodeGraph) -> tuple:
+    """The normal outputs that are the surface's own normal (a Bump without a height): what the
+    shader does without them."""
+    return tuple(n for n, r in graph.outputs if n in NORMAL_OUTPUTS and r[0] == "n"
+                 and graph.nodes[r[1]].op == "SHADING_NORMAL")
 
 
 def image_inputs(inputs: dict, uv_map: str = "") -> NodeGraph | None:

@@ -50,11 +50,22 @@ def _b(x) -> str:
     return "true" if x else "false"
 
 
+# operations whose GLSL is in node_view.glsl (GraphProgram.view)
+VIEW_NODES = ng.VIEW_OPS | {"BUMP"}
+
+
+def _f(x: float) -> str:
+    return repr(float(x))
+
+
 class _Writer:
     def __init__(self, graph: ng.NodeGraph):
         self.graph = graph
         self.offsets = graph.const_offsets()
         self.lines: list[str] = []
+        self.tag = ""  # a Bump's copies of its height's nodes: n<i>_<port><tag>
+        self.shift = None  # (axis "x" / "y", filter width) in those copies
+        self.index = 0  # the node being written
 
     def ref(self, r, want: str | None = None) -> str:
         """GLSL expression of a reference (a constant row or a node output)."""
@@ -64,25 +75,40 @@ class _Writer:
             if typ == ng.TABLE:
                 return str(row)
             return f"GRAPH_CONST({row}).x" if typ == ng.FLOAT else f"GRAPH_CONST({row}).xyz"
-        return f"n{r[1]}_{r[2]}"
+        return f"n{r[1]}_{r[2]}{self.tag}"
 
     def emit(self, i: int, node: ng.Node) -> None:
+        if node.op == "BUMP" and self.shift is None:
+            self._bump_heights(i, node)
         a = [self.ref(r) for r in node.args]
         p = node.props
         outs = ng.out_types(node)
         exprs = self._exprs(node, a, p)
+        t = self.tag
         if node.op in ("TEX_IMAGE", "COLOR_RAMP"):  # one lookup, read twice
-            self.lines.append(f"  vec4 t{i} = {exprs[0].rsplit('.', 1)[0]};")
-            exprs = [f"t{i}.rgb", f"t{i}.a"]
+            self.lines.append(f"  vec4 t{i}{t} = {exprs[0].rsplit('.', 1)[0]};")
+            exprs = [f"t{i}{t}.rgb", f"t{i}{t}.a"]
         for port, (typ, e) in enumerate(zip(outs, exprs)):
-            self.lines.append(f"  {GLSL_TYPE[typ]} n{i}_{port} = {e};")
+            self.lines.append(f"  {GLSL_TYPE[typ]} n{i}_{port}{t} = {e};")
+
+    def _bump_heights(self, i: int, node: ng.Node) -> None:
+        """The nodes of Bump ``i``'s height again, once per screen axis, at the varyings moved by
+        the filter width times their derivative (core/nodegraph.py _height_at)."""
+        for axis in ("x", "y"):
+            self.tag, self.shift = f"_b{i}{axis}", (axis, node.props[1])
+            for j in ng._cone(self.graph, node.args[2]):
+                self.emit(j, self.graph.nodes[j])
+        self.tag, self.shift = "", None
 
     def _exprs(self, node, a, p) -> list[str]:
         op = node.op
+        sh = self.shift
         if op == "UV":
-            return [f"vec3(v_uv{p[0]}, 0.0)"]
+            uv = f"v_uv{p[0]}"
+            return [f"vec3({uv} + {_f(sh[1])} * dFd{sh[0]}({uv}), 0.0)" if sh else f"vec3({uv}, 0.0)"]
         if op == "ATTRIBUTE":
             c = f"v_col{p[0]}"
+            c = f"({c} + {_f(sh[1])} * dFd{sh[0]}({c}))" if sh else c
             return [f"{c}.rgb", f"{c}.rgb", f"(({c}.r + {c}.g + {c}.b) / 3.0)", f"{c}.a"]
         if op == "TEX_IMAGE":
             call = f"image_{p[1]}_{p[2]}(img{p[0]}, ({a[0]}).xy)"
@@ -140,6 +166,14 @@ class _Writer:
         if op == "CURVE_RGB":
             n = ng.const_rows(self.graph.consts[node.args[2][1]])
             return [f"node_curve_rgb({a[2]}, {n}, GRAPH_CONST({a[3]}).xy, {_b(p[0])}, {a[0]}, {a[1]})"]
+        if op == "BUMP":
+            if sh:  # a Bump inside another's height: its normal (as on a surface without offsets)
+                return [a[3]]
+            fw = _f(p[1])
+            h = f"n{node.args[2][1]}_{node.args[2][2]}" if node.args[2][0] == "n" else a[2]
+            hx, hy = ((f"{h}_b{self.index}{ax}" if node.args[2][0] == "n" else a[2]) for ax in ("x", "y"))
+            return [f"node_bump({a[0]}, {a[1]}, {_b(p[0])}, {a[2]}, {hx}, {hy}, {a[3]}, "
+                    f"{fw} * dFdx(world_pos), {fw} * dFdy(world_pos))"]
         if op == "SHADING_NORMAL":
             return ["(g_backfacing ? -g_N : g_N)"]
         if op == "FRESNEL":
@@ -162,12 +196,15 @@ OUTPUT_GLOBALS = {"color": "g_color", "roughness": "g_roughness", "metallic": "g
 def _source(graph: ng.NodeGraph) -> str:
     w = _Writer(graph)
     for i, node in enumerate(graph.nodes):
+        w.index = i
         w.emit(i, node)
     for name, r in graph.outputs:
         e = f"graph_finite({w.ref(r)})"
         if name == "color":
             e = f"max({e}, vec3(0.0))"
         elif name in ng.NORMAL_OUTPUTS:
+            if ng.reads_shading_normal(graph, r):  # towards the eye on a back face: outward, as g_N
+                e = f"(g_backfacing ? -{e} : {e})"
             w.lines.append(f"  vec3 {name}_out = {e};")
             e = f"length({name}_out) > 1e-20 ? normalize({name}_out) : g_N"
         w.lines.append(f"  {OUTPUT_GLOBALS[name]} = {e};")
@@ -183,7 +220,7 @@ def _program(graph: ng.NodeGraph) -> GraphProgram:
                         const_rows=int(graph.const_block().shape[0]), images=len(graph.images),
                         uv_maps=len(graph.uv_maps), attributes=len(graph.attributes),
                         tangent=graph.tangent_map is not None,
-                        view=any(n.op in ng.VIEW_OPS for n in graph.nodes))
+                        view=any(n.op in VIEW_NODES for n in graph.nodes))
 
 
 _BY_SHAPE: dict = {}

@@ -45,3 +45,24 @@ float node_layer_weight_facing(float blend, vec3 n)
   }
   return 1.0 - f;
 }
+
+/* Blender's Bump node (Cycles svm_node_set_bump; core/node_ops.py bump): the height h_c here
+ * and h_x, h_y at the points dpx, dpy away (the generated code evaluates the height's nodes
+ * again at the UVs and attributes moved by the filter width times their screen derivatives,
+ * and passes the filter width times dFdx / dFdy of the world position): Mikkelsen's surface
+ * gradient with R_x = dpy x N, R_y = N x dpx, det = dpx . R_x; the distance negated on a
+ * back face (as Cycles and EEVEE: the height is along the outward normal). */
+vec3 node_bump(float strength, float dist, bool invert, float h_c, float h_x, float h_y, vec3 n, vec3 dpx, vec3 dpy)
+{
+  vec3 rx = cross(dpy, n), ry = cross(n, dpx);
+  float det = dot(dpx, rx);
+  vec3 surfgrad = (h_x - h_c) * rx + (h_y - h_c) * ry;
+  float d = (invert != g_backfacing) ? -dist : dist;
+  float s = max(strength, 0.0);
+  vec3 m = abs(det) * n - d * sign(det) * surfgrad;
+  float len = length(m);
+  if (len == 0.0) {
+    return n;
+  }
+  return normalize(s * (m / len) + (1.0 - s) * n);
+}
