@@ -436,7 +436,7 @@ def reference(mat) -> np.ndarray:
     g = data.graph
     uv = ts.pixel_uvs(SIZE).reshape(-1, 2)
     imgs = [PIXELS[ref.key.split("|")[0].rsplit("_", 1)[1]] for ref in g.images]
-    back = any(CASES[n].backfacing for n in CASES if mat.name == f"hdribl_nodecase_{n}")
+    back = bool(mat.get("hdribl_case_backfacing", False))  # the name may have a .001 suffix
     out = ng.evaluate(g, plane_surface(g, uv, imgs, back))
     e = out["emission"] if "emission" in out else np.broadcast_to(data.emission_color, (len(uv), 3))
     return e.reshape(SIZE, SIZE, 3) * data.emission_strength
@@ -471,6 +471,7 @@ def _case_material(name: str, imgs: dict):
     mat, nt, bsdf, _out = ts.principled(f"hdribl_nodecase_{name}", base=(0.0, 0.0, 0.0), specular=0.0)
     bsdf.inputs["Emission Strength"].default_value = 1.0
     nt.links.new(CASES[name].build(nt, bsdf, imgs), bsdf.inputs["Emission Color"])
+    mat["hdribl_case_backfacing"] = CASES[name].backfacing
     return mat
 
 

@@ -82,6 +82,23 @@ def test_bump_of_a_linear_height_is_exact():
     assert np.allclose(_linear_height_normal(g * 0, 1.0, n, a, b), n)
 
 
+def test_a_normal_output_from_the_shading_normal_is_outward():
+    """sd->N faces the eye on a back face; a normal output made from it is turned outward (as a
+    Normal Map's is) so the shader's own flip towards the eye (mesh_frag.glsl) is the only one."""
+    b = ng.Builder()
+    height = ng.out(b.node("SEPARATE_XYZ", (), (ng.out(b.uv("")),)), 0)
+    normal = ng.out(b.node("SHADING_NORMAL"))
+    b.output("normal", ng.out(b.node("BUMP", (False, 0.1), (b.const(1.0), b.const(0.5), height, normal))))
+    g = b.build()
+    uv = np.array([[0.3, 0.6]])
+    for back in (False, True):
+        out = ng.evaluate(g, nc.plane_surface(g, uv, [], back))["normal"][0]
+        # h = u: grad h = (1/2, 0, 0) per world unit, so N' = normalize(N -+ 0.25 x) facing the eye
+        facing = np.array([-0.25 if not back else 0.25, 0.0, 1.0])
+        facing /= np.linalg.norm(facing)
+        assert np.allclose(out, -facing if back else facing, atol=1e-9), (back, out)
+
+
 def _view_graph(op: str):
     b = ng.Builder()
     uv = ng.out(b.uv(""))
@@ -138,10 +155,14 @@ def _bump_mirror(name: str, height: bool = True):
     return mat
 
 
-def test_bumped_mirror_plane_matches_cycles(addon):
+@pytest.mark.parametrize("back", [False, True])
+def test_bumped_mirror_plane_matches_cycles(addon, back):
     """A mirror plane (Glossy, roughness 0) with a Bump of a smooth height of the UV, as Cycles
-    renders it at 1 spp (a sharp reflection is deterministic), and far from the flat mirror."""
-    scene, _plane = ts.plane_scene(HDRI, _bump_mirror("hdribl_bump_mirror"), size=ts.SIZE)
+    renders it at 1 spp (a sharp reflection is deterministic), and far from the flat mirror;
+    also seen from behind (the face reversed: the bumped normal turned towards the eye once)."""
+    scene, plane = ts.plane_scene(HDRI, _bump_mirror("hdribl_bump_mirror"), size=ts.SIZE)
+    if back:
+        nc.reverse_face(plane.data)
     ref = cr.render_cycles_reference(scene, 1, ts.SIZE, ts.SIZE).astype(np.float64)
     ours = _hdribl_render_plain(scene)
     assert np.isfinite(ours).all()
@@ -149,10 +170,11 @@ def test_bumped_mirror_plane_matches_cycles(addon):
     flat_scene, _p = ts.plane_scene(HDRI, _bump_mirror("hdribl_flat_mirror", False), size=ts.SIZE,
                                     name="hdribl_flat_mirror_scene")
     flat = _rel(_hdribl_render_plain(flat_scene), ref)
-    print(f"\nBUMP mirror: median {np.median(rel):.2e}, p90 {np.percentile(rel, 90):.2e}; "
+    print(f"\nBUMP mirror (back {back}): median {np.median(rel):.2e}, p90 {np.percentile(rel, 90):.2e}; "
           f"flat mirror: median {np.median(flat):.2e}")
     # measured (forest, Blender 5.0.1, 64 x 64): median 1.14e-2, p90 8.9e-2 at a filter width of
     # 0.01 (2.8e-2 at Blender's 0.1: a mirror turns Cycles' finite differences, 1.7e-3 in the
-    # normal, into whole texels of the forest); the flat mirror 2.0. Bound 3 % (2.6x).
-    assert np.median(rel) <= 0.03
+    # normal, into whole texels of the forest); seen from behind 1.89e-2, p90 0.12; the flat
+    # mirror 2.0. Bounds 3 % and 5 % (2.6x).
+    assert np.median(rel) <= (0.05 if back else 0.03)
     assert np.median(flat) > 10 * np.median(rel)
