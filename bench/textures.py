@@ -4,7 +4,8 @@ sphere against the same material untextured, as ratios within one run.
 The scene: a UV sphere (128 x 64, Blender's own UVs and MikkTSpace tangents through the
 bridge's mesh_arrays) filling the frame under the bundled 'forest' HDRI, a Principled-like
 GLOSSY material (roughness 0.3, metallic 0.5). Rows: untextured; base colour; base colour +
-roughness + metallic; those + a normal map (all of them). The textures are 1024 x 1024 float
+roughness + metallic; those + a normal map (all of them); base colour mixed by a Layer Weight,
+and base colour with a Bump normal (issue 27's view nodes; against the base colour row). The textures are 1024 x 1024 float
 images holding constant values equal to the untextured inputs (a flat normal map), so every
 row must render the untextured picture: ``err`` is each row's mean absolute HDR difference
 relative to the untextured frame's mean (the texture path's own error; a wrong channel, UV
@@ -21,7 +22,11 @@ from bench.lib import case
 
 TEX = 1024
 ROWS = (("untextured", ()), ("color", ("color",)), ("color_rough_metal", ("color", "roughness", "metallic")),
-        ("all_with_normal_map", ("color", "roughness", "metallic", "normal")))
+        ("all_with_normal_map", ("color", "roughness", "metallic", "normal")),
+        # the view nodes (issue 27): the colour texture mixed with itself by a Layer Weight's Facing,
+        # and the colour texture with a Bump of the (constant) roughness image: its height's
+        # nodes run three times per pixel; both must render the "color" row's picture
+        ("color_layer_weight", "layer_weight"), ("color_bump", "bump"))
 
 
 def _images():
@@ -60,6 +65,26 @@ def _sphere_mesh(requests):
     return data
 
 
+def _view_graph(kind, images):
+    """The colour texture through a Layer Weight mix, or with a Bump normal (ROWS)."""
+    from hdribl_addon.core import nodegraph as ng
+    from hdribl_addon.core.scene_data import TextureRef
+
+    b = ng.Builder()
+    uv = ng.out(b.uv(""))
+    color = ng.out(b.image(TextureRef("bench|color", images["color"]), uv))
+    normal = ng.out(b.node("SHADING_NORMAL"))
+    if kind == "layer_weight":
+        facing = ng.out(b.node("LAYER_WEIGHT", (), (b.const(0.3), normal)), 1)
+        b.output("color", ng.out(b.node("MIX_COLOR", ("MIX", True, False), (facing, color, color))))
+    else:
+        b.output("color", color)
+        height = ng.out(b.node("SEPARATE_COLOR", ("RGB",), (ng.out(b.image(TextureRef("bench|roughness",
+                                                                                    images["roughness"]), uv)),)))
+        b.output("normal", ng.out(b.node("BUMP", (False, 0.1), (b.const(1.0), b.const(0.1), height, normal))))
+    return b.build()
+
+
 def _frame(w, h, inputs, images):
     import bpy
 
@@ -69,8 +94,11 @@ def _frame(w, h, inputs, images):
     from hdribl_addon.core.scene_data import (CameraData, FrameData, InstanceData, MaterialData, ProbeRequest,
                                               TextureRef, look_at_view, perspective_matrix)
 
-    graph = nodegraph.image_inputs({n: (TextureRef(f"bench|{n}", images[n]), "RGB" if n in ("color", "normal") else "R")
-                                    for n in inputs})
+    if isinstance(inputs, str):
+        graph = _view_graph(inputs, images)
+    else:
+        graph = nodegraph.image_inputs({n: (TextureRef(f"bench|{n}", images[n]), "RGB" if n in ("color", "normal") else "R")
+                                        for n in inputs})
     mat = MaterialData("GLOSSY", (0.6, 0.4, 0.2), 1.5, roughness=0.3, metallic=0.5, graph=graph)
     sphere = _sphere_mesh(bridge.mesh_requests((mat,)))
     forest = bpy.utils.system_resource("DATAFILES", path="studiolights/world") + "/forest.exr"

@@ -178,3 +178,24 @@ def test_bumped_mirror_plane_matches_cycles(addon, back):
     # mirror 2.0. Bounds 3 % and 5 % (2.6x).
     assert np.median(rel) <= (0.05 if back else 0.03)
     assert np.median(flat) > 10 * np.median(rel)
+
+
+def _bump_diffuse(name: str, invert: bool):
+    mat, nt, bsdf, _out = ts.node_material(name, "ShaderNodeBsdfDiffuse")
+    bsdf.inputs["Color"].default_value = (0.8, 0.8, 0.8, 1.0)
+    nt.links.new(nc._bump(nt, nc._uv_height(nt), distance=0.6, invert=invert, filter_width=FW), bsdf.inputs["Normal"])
+    return mat
+
+
+def test_a_bump_seen_from_behind_is_the_inverted_bump_from_the_front(addon):
+    """Cycles turns a bump seen from behind the other way (bump_backfacing in node_cases.py), so
+    a diffuse plane whose face is reversed shades as the unreversed one with Invert on: the same
+    normal, towards the eye, in both (flipped twice, it would face the ground)."""
+    front, _p = ts.plane_scene(HDRI, _bump_diffuse("hdribl_bump_front", True), size=32, name="hdribl_bump_front")
+    back, plane = ts.plane_scene(HDRI, _bump_diffuse("hdribl_bump_back", False), size=32, name="hdribl_bump_back")
+    nc.reverse_face(plane.data)
+    a, b = _hdribl_render_plain(front), _hdribl_render_plain(back)
+    rel = _rel(b, a)
+    print(f"\nBUMP from behind vs inverted from the front: median {np.median(rel):.1e}, max {rel.max():.1e}")
+    # measured max 0 (the same normal and irradiance lookups); bound 1e-4 (fp32 of the mirrored derivatives)
+    assert rel.max() <= 1e-4

@@ -838,7 +838,7 @@ MUTANTS = [
            "the Bump's second height read at the UV moved along x instead of y (GPU)"),
     Mutant("bump_normal_output_not_turned_outward_glsl", A + "gpu/nodegraph_glsl.py",
            '                e = f"(g_backfacing ? -{e} : {e})"\n', "                pass\n",
-           ("tests/test_nodegraph_view.py::test_bumped_mirror_plane_matches_cycles",),
+           ("tests/test_nodegraph_view.py::test_a_bump_seen_from_behind_is_the_inverted_bump_from_the_front",),
            "a bumped normal output seen from behind flipped twice (it faces away from the eye)"),
     Mutant("normal_output_not_turned_outward_core", A + "core/nodegraph.py",
            "            if surface.backfacing is not None and reads_shading_normal(graph, r):",
