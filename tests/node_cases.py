@@ -344,6 +344,27 @@ def _bump_cases() -> dict:
 BUMP_CASES = tuple(_bump_cases())
 
 
+def _coord(nt, out):
+    return nt.nodes.new("ShaderNodeTexCoord").outputs[out]
+
+
+def _texcoord_cases() -> dict:
+    """Texture Coordinate Object (the plane's own coordinates, x, y in [-1, 1]) and Normal (its
+    object-space normal, towards the eye on a back face), as colours and as a Bump's height."""
+    def obj_height(nt):
+        x = _node(nt, "ShaderNodeSeparateXYZ", {"Vector": _coord(nt, "Object")}).outputs[0]
+        return _math(nt, "MULTIPLY", _math(nt, "SINE", _math(nt, "MULTIPLY", x, 5.0)), 0.1)
+    return {
+        "texcoord_object": Case(lambda nt, b, i: _as_color(nt, _coord(nt, "Object"))),
+        "texcoord_normal": Case(lambda nt, b, i: _as_color(nt, _coord(nt, "Normal"))),
+        "texcoord_normal_backfacing": Case(lambda nt, b, i: _as_color(nt, _coord(nt, "Normal")), backfacing=True),
+        "bump_object_height": Case(lambda nt, b, i: _as_color(nt, _bump(nt, obj_height(nt))), tol=1e-3),
+    }
+
+
+TEXCOORD_CASES = tuple(_texcoord_cases())
+
+
 def _ramp(nt, fac, interpolation, out="Color"):
     n = nt.nodes.new("ShaderNodeValToRGB")
     ramp = n.color_ramp
@@ -407,6 +428,7 @@ CASES.update({f"image_{i}_{e}": Case(_image_case(i, e), edges=i == "Closest" or 
 CASES.update(_adjust_cases())
 CASES.update(_view_cases())
 CASES.update(_bump_cases())
+CASES.update(_texcoord_cases())
 
 
 def scene(hdri: str, name: str):
@@ -458,7 +480,9 @@ def plane_surface(g, uv: np.ndarray, imgs: list, back: bool, offsets: bool = Tru
                       images=imgs, normal=np.broadcast_to((0.0, 0.0, -1.0 if back else 1.0), (p, 3)),
                       view=np.broadcast_to((0.0, 0.0, 1.0), (p, 3)), backfacing=np.full(p, back),
                       dpdx=np.broadcast_to((step, 0.0, 0.0), (p, 3)), dpdy=np.broadcast_to((0.0, step, 0.0), (p, 3)),
-                      offset=offset if offsets else None)
+                      offset=offset if offsets else None,
+                      object_position=np.stack([2 * uv[:, 0] - 1, 2 * uv[:, 1] - 1, np.zeros(p)], -1),
+                      object_normal=np.broadcast_to((0.0, 0.0, -1.0 if back else 1.0), (p, 3)))
 
 
 def errors(ours: np.ndarray, ref: np.ndarray) -> np.ndarray:

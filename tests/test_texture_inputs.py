@@ -205,7 +205,7 @@ def test_ignored_inputs_are_named(addon):
     assert m.color == pytest.approx((0.8, 0.8, 0.8))  # the input's default value instead
     text = " | ".join(m.ignored)
     for what in ("Base Color <- Noise Texture", "Normal <- Bump", "Coat Weight <- Value", "Roughness <- Image Texture",
-                 "Texture Coordinate Generated (only UV)", "Displacement"):
+                 "Texture Coordinate Generated (only UV, Object, Normal)", "Displacement"):
         assert what in text, (what, text)
     assert len(m.ignored) == 5
     note = bridge.material_notes(mat)

@@ -2,7 +2,7 @@
 inputs (bridge/materials.py shader_graph), with what it does not follow named per input.
 
 Followed, with Cycles' meaning (core/node_ops.py): Image Texture (Flat projection, every
-interpolation and extension), Texture Coordinate (UV), UV Map, Mapping, Normal Map (tangent
+interpolation and extension), Texture Coordinate (UV; Object of its own object; Normal), UV Map, Mapping, Normal Map (tangent
 space), Color Attribute and Attribute (geometry), Mix (float, vector, colour with every blend)
 and the legacy MixRGB, Math, Vector Math (the common operations), Separate / Combine Color (RGB,
 HSV, HSL) and XYZ and their legacy RGB / HSV nodes, Invert, Gamma, Bright/Contrast,
@@ -185,8 +185,13 @@ class Translator:
         if t in ("VALUE", "RGB"):
             return b.const(_default(out_sock, F if t == "VALUE" else C))
         if t == "TEX_COORD":
-            if out_sock.identifier != "UV":
-                raise NotFollowed(f"Texture Coordinate {out_sock.name} (only UV)")
+            ident = out_sock.identifier
+            if ident == "Object" and getattr(node, "object", None) is None:
+                return ng.out(b.node("OBJECT_POSITION"))
+            if ident == "Normal":
+                return ng.out(b.node("OBJECT_NORMAL"))
+            if ident != "UV":
+                raise NotFollowed(f"Texture Coordinate {out_sock.name} (only UV, Object, Normal)")
             return ng.out(b.uv(""))
         if t == "UVMAP":
             if getattr(node, "from_instancer", False):

@@ -36,6 +36,8 @@ The operations (``OPS``: argument types, output types) and their options (``prop
     FRESNEL                                FLOAT ior, VECTOR normal -> FLOAT
     LAYER_WEIGHT                           FLOAT blend, VECTOR normal -> FLOAT fresnel, FLOAT facing
 The last three read the view direction and the back-facing flag (VIEW_OPS; Surface.view).
+    OBJECT_POSITION, OBJECT_NORMAL         -> VECTOR: Texture Coordinate Object / Normal (object space;
+                                           the normal towards the eye on a back face, as sd->N)
     BUMP (invert, filter width)            FLOAT strength, FLOAT distance, FLOAT height, VECTOR normal -> VECTOR
 BUMP reads its height at the point and at two points a filter width of a pixel away along the
 image's axes (Surface.offset; the shader: the height's nodes again at the UVs and attributes
@@ -91,9 +93,12 @@ OPS = {
     "FRESNEL": ((F, V), (F,)),
     "LAYER_WEIGHT": ((F, V), (F, F)),
     "BUMP": ((F, F, F, V), (V,)),
+    "OBJECT_POSITION": ((), (V,)),
+    "OBJECT_NORMAL": ((), (V,)),
 }
 # operations whose value varies over the surface (what constant folding must keep)
-VARYING = {"UV", "ATTRIBUTE", "TEX_IMAGE", "NORMAL_MAP", "SHADING_NORMAL", "FRESNEL", "LAYER_WEIGHT", "BUMP"}
+VARYING = {"UV", "ATTRIBUTE", "TEX_IMAGE", "NORMAL_MAP", "SHADING_NORMAL", "FRESNEL", "LAYER_WEIGHT", "BUMP",
+           "OBJECT_POSITION", "OBJECT_NORMAL"}
 # operations that read the view direction / back-facing flag (the shader's GRAPH_VIEW)
 VIEW_OPS = {"SHADING_NORMAL", "FRESNEL", "LAYER_WEIGHT"}
 # the largest number of each per material: the mesh shader's attribute slots (gpu/materials.py)
@@ -374,7 +379,8 @@ class Surface:
     Fresnel and Layer Weight (None: the eye along the normal, front faces); ``dpdx``, ``dpdy``
     the world position's change over one pixel along the image's x and y (P, 3), and
     ``offset(axis, t)`` the Surface at the points t pixels away along that axis (0: x, 1: y),
-    for Bump (None: a Bump passes its normal through)."""
+    for Bump (None: a Bump passes its normal through); ``object_position``, ``object_normal``
+    (P, 3) the point and the unit smooth normal in object space (Texture Coordinate)."""
 
     size: int
     uv: list = field(default_factory=list)
@@ -387,6 +393,8 @@ class Surface:
     dpdx: np.ndarray | None = None
     dpdy: np.ndarray | None = None
     offset: object = None
+    object_position: np.ndarray | None = None
+    object_normal: np.ndarray | None = None
 
 
 def _const_value(graph: NodeGraph, ref) -> np.ndarray:
@@ -459,6 +467,12 @@ def _eval_node(graph: NodeGraph, node: Node, value, size: int, surface: Surface 
         return (ops.curve_rgb(a[2].reshape(-1, 4), a[3][0], a[3][1], p[0], a[0], a[1]),)
     if op == "CONVERT":
         return (ops.convert(p[0], p[1], a[0]),)
+    if op == "OBJECT_POSITION":
+        return (np.broadcast_to(surface.object_position, full + (3,)),)
+    if op == "OBJECT_NORMAL":
+        n = np.broadcast_to(surface.object_normal, full + (3,))
+        back = np.zeros(full, bool) if surface.backfacing is None else np.broadcast_to(surface.backfacing, full)
+        return (np.where(back[:, None], -n, n),)
     if op == "BUMP":
         n = a[3]
         if surface.offset is None or surface.dpdx is None:

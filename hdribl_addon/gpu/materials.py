@@ -307,8 +307,11 @@ def mesh_spec(material: MaterialData, probe_defines: tuple = (), light_defines: 
         defines += [(f"GRAPH_COL{k}", 1) for k in range(prog.attributes)]
         vertex_in += tuple((2 + k, "VEC2", f"uv{k}") for k in range(prog.uv_maps))
         varyings += tuple(("VEC2", f"v_uv{k}") for k in range(prog.uv_maps))
-        if prog.view:  # Fresnel, Layer Weight (node_view.glsl)
+        if prog.view:  # Fresnel, Layer Weight, Bump (node_view.glsl)
             defines.append(("GRAPH_VIEW", 1))
+        if prog.object_coords:  # Texture Coordinate Object / Normal (mesh_vert.glsl)
+            defines.append(("GRAPH_OBJECT", 1))
+            varyings += (("VEC3", "v_obj_pos"), ("VEC3", "v_obj_nor"))
         if prog.tangent:
             defines.append(("GRAPH_TANGENT", 1))
             vertex_in += ((2 + ng.MAX_UV_MAPS, "VEC4", "tan"),)

@@ -44,6 +44,7 @@ class GraphProgram:
     attributes: int
     tangent: bool
     view: bool = False
+    object_coords: bool = False
 
 
 def _b(x) -> str:
@@ -51,7 +52,9 @@ def _b(x) -> str:
 
 
 # operations whose GLSL is in node_view.glsl (GraphProgram.view)
-VIEW_NODES = ng.VIEW_OPS | {"BUMP"}
+VIEW_NODES = ng.VIEW_OPS | {"BUMP", "OBJECT_NORMAL"}
+# operations that read the object-space position and normal (GraphProgram.object_coords)
+OBJECT_NODES = {"OBJECT_POSITION", "OBJECT_NORMAL"}
 
 
 def _f(x: float) -> str:
@@ -174,6 +177,10 @@ class _Writer:
             hx, hy = ((f"{h}_b{self.index}{ax}" if node.args[2][0] == "n" else a[2]) for ax in ("x", "y"))
             return [f"node_bump({a[0]}, {a[1]}, {_b(p[0])}, {a[2]}, {hx}, {hy}, {a[3]}, "
                     f"{fw} * dFdx(world_pos), {fw} * dFdy(world_pos))"]
+        if op == "OBJECT_POSITION":  # the object-space position and normal (mesh_vert.glsl, GRAPH_OBJECT)
+            return [f"(v_obj_pos + {_f(sh[1])} * dFd{sh[0]}(v_obj_pos))" if sh else "v_obj_pos"]
+        if op == "OBJECT_NORMAL":
+            return ["(g_backfacing ? -normalize(v_obj_nor) : normalize(v_obj_nor))"]
         if op == "SHADING_NORMAL":
             return ["(g_backfacing ? -g_N : g_N)"]
         if op == "FRESNEL":
@@ -220,7 +227,8 @@ def _program(graph: ng.NodeGraph) -> GraphProgram:
                         const_rows=int(graph.const_block().shape[0]), images=len(graph.images),
                         uv_maps=len(graph.uv_maps), attributes=len(graph.attributes),
                         tangent=graph.tangent_map is not None,
-                        view=any(n.op in VIEW_NODES for n in graph.nodes))
+                        view=any(n.op in VIEW_NODES for n in graph.nodes),
+                        object_coords=any(n.op in OBJECT_NODES for n in graph.nodes))
 
 
 _BY_SHAPE: dict = {}

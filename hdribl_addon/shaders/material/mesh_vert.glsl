@@ -20,6 +20,10 @@ void main()
   world_pos = wp.xyz;
   world_nor = normal_m * nor;
   gl_Position = viewproj * wp;
+#ifdef GRAPH_OBJECT
+  v_obj_pos = pos; /* Texture Coordinate Object / Normal: object space, as the mesh stores them */
+  v_obj_nor = nor;
+#endif
 #ifdef GRAPH_UV0
   v_uv0 = uv0; /* the UV maps the graph reads (gpu/pipeline.py _MeshBatches) */
 #endif
