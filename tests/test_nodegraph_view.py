@@ -1,4 +1,4 @@
-"""Fresnel, Layer Weight and Bump (core/node_ops.py, after Cycles' kernel/svm/fresnel.h and
+"""Fresnel, Layer Weight and Bump (core/node_view.py, after Cycles' kernel/svm/fresnel.h and
 displace.h): the formulas against independent statements (Hecht's Fresnel equations in
 core/fresnel.py; a height linear on the surface, whose bumped normal is N - d grad h exactly,
 whatever the differentials), their graph shapes (the view-reading shader only where used), and a
@@ -14,7 +14,7 @@ import node_cases as nc
 import texture_scenes as ts
 from hdribl_addon import bridge
 from hdribl_addon.core import fresnel as core_fresnel
-from hdribl_addon.core import node_ops as ops
+from hdribl_addon.core import node_view as ops
 from hdribl_addon.core import nodegraph as ng
 from hdribl_addon.gpu import materials
 from hdribl_addon.gpu import nodegraph_glsl as glsl

@@ -42,6 +42,13 @@ def _flat_normal_map(node, links) -> bool:
             and _linked_from(node.inputs["Strength"], links) is None)
 
 
+def _plain_normals(graph) -> tuple:
+    """The normal outputs that are the surface's own normal (a Bump without a height): what the
+    shader does without them."""
+    return tuple(n for n, r in graph.outputs if n in nodegraph.NORMAL_OUTPUTS and r[0] == "n"
+                 and graph.nodes[r[1]].op == "SHADING_NORMAL")
+
+
 def shader_graph(shader, output) -> tuple:
     """(node graph of the shader's followed inputs or None, {input: constant} of the inputs
     whose graph is one value, what was ignored): each linked followed input becomes an output of
@@ -75,7 +82,7 @@ def shader_graph(shader, output) -> tuple:
     consts = {}
     if graph is not None:
         consts = {k: v for k, v in nodegraph.constant_outputs(graph).items() if k not in nodegraph.NORMAL_OUTPUTS}
-        drop = tuple(consts) + nodegraph.plain_normals(graph)
+        drop = tuple(consts) + _plain_normals(graph)
         graph = graph.without(*drop) if drop else graph
     return graph, consts, tuple(ignored)
 

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import node_ops as ops
+from . import node_view
 from . import textures
 
 FLOAT, COLOR, VECTOR = "FLOAT", "COLOR", "VECTOR"
@@ -469,10 +470,6 @@ def _eval_node(graph: NodeGraph, node: Node, value, size: int, surface: Surface 
         return (ops.convert(p[0], p[1], a[0]),)
     if op == "OBJECT_POSITION":
         return (np.broadcast_to(surface.object_position, full + (3,)),)
-    if op == "OBJECT_NORMAL":
-        n = np.broadcast_to(surface.object_normal, full + (3,))
-        back = np.zeros(full, bool) if surface.backfacing is None else np.broadcast_to(surface.backfacing, full)
-        return (np.where(back[:, None], -n, n),)
     if op == "BUMP":
         n = a[3]
         if surface.offset is None or surface.dpdx is None:
@@ -480,16 +477,16 @@ def _eval_node(graph: NodeGraph, node: Node, value, size: int, surface: Surface 
         fw = p[1]
         hx, hy = (_height_at(graph, node.args[2], surface.offset(axis, fw), size) for axis in (0, 1))
         back = False if surface.backfacing is None else np.broadcast_to(surface.backfacing, full)
-        return (ops.bump(a[0], a[1], p[0], a[2], hx, hy, n, fw * surface.dpdx, fw * surface.dpdy, back),)
-    if op in VIEW_OPS:
-        n = np.broadcast_to(surface.normal, full + (3,))
+        return (node_view.bump(a[0], a[1], p[0], a[2], hx, hy, n, fw * surface.dpdx, fw * surface.dpdy, back),)
+    if op in VIEW_OPS or op == "OBJECT_NORMAL":
+        n = np.broadcast_to(surface.object_normal if op == "OBJECT_NORMAL" else surface.normal, full + (3,))
         view = n if surface.view is None else np.broadcast_to(surface.view, full + (3,))
         back = np.zeros(full, bool) if surface.backfacing is None else np.broadcast_to(surface.backfacing, full)
-        if op == "SHADING_NORMAL":
+        if op in ("SHADING_NORMAL", "OBJECT_NORMAL"):  # sd->N, towards the eye on a back face
             return (np.where(back[:, None], -n, n),)
         if op == "FRESNEL":
-            return (ops.fresnel(a[0], a[1], view, back),)
-        return ops.layer_weight(a[0], a[1], view, back)
+            return (node_view.fresnel(a[0], a[1], view, back),)
+        return node_view.layer_weight(a[0], a[1], view, back)
     raise ValueError(f"unknown node operation {op!r}")
 
 
@@ -573,13 +570,6 @@ def constant_outputs(graph: NodeGraph) -> dict:
                 v = np.maximum(v, 0.0)
             out_[name] = float(v[0]) if v.size == 1 else tuple(float(x) for x in v[:3])
     return out_
-
-
-def plain_normals(graph: NodeGraph) -> tuple:
-    """The normal outputs that are the surface's own normal (a Bump without a height): what the
-    shader does without them."""
-    return tuple(n for n, r in graph.outputs if n in NORMAL_OUTPUTS and r[0] == "n"
-                 and graph.nodes[r[1]].op == "SHADING_NORMAL")
 
 
 def image_inputs(inputs: dict, uv_map: str = "") -> NodeGraph | None:

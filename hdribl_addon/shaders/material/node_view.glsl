@@ -1,5 +1,5 @@
 /* Shader nodes that read the view: Fresnel and Layer Weight (Cycles kernel/svm/fresnel.h,
- * closure/bsdf_util.h fresnel_dielectric_cos; fp64 twin: core/node_ops.py fresnel,
+ * closure/bsdf_util.h fresnel_dielectric_cos; fp64 twin: core/node_view.py fresnel,
  * layer_weight). Included only by a graph that has one (GRAPH_VIEW, gpu/materials.py
  * mesh_spec); mesh_frag.glsl sets g_V (unit, surface -> eye: Cycles' sd->wi) and g_backfacing
  * (its inside flag) before surface_graph(). A linked Normal input is used as given (Cycles
@@ -46,7 +46,7 @@ float node_layer_weight_facing(float blend, vec3 n)
   return 1.0 - f;
 }
 
-/* Blender's Bump node (Cycles svm_node_set_bump; core/node_ops.py bump): the height h_c here
+/* Blender's Bump node (Cycles svm_node_set_bump; core/node_view.py bump): the height h_c here
  * and h_x, h_y at the points dpx, dpy away (the generated code evaluates the height's nodes
  * again at the UVs and attributes moved by the filter width times their screen derivatives,
  * and passes the filter width times dFdx / dFdy of the world position): Mikkelsen's surface
