@@ -543,4 +543,3 @@ def convert(src: str, dst: str, x):
     if dst == "FLOAT":
         return x @ LUMA if src == "COLOR" else x.mean(-1)
     return np.repeat(x[..., None], 3, -1)
-
