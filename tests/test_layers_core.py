@@ -1,8 +1,9 @@
 """The Principled layers' fp64 statement (core/layers.py) against independent derivations: the
-sheen albedo table against a midpoint quadrature in (θ, φ) of the Charlie lobe, the lobe's
-normalisation (∫ D (n·h) dh = 1), the layer stack's white furnace (no more light leaves than
-arrives, and the layers' weights as Cycles' closure_layering_weight), the coat tint as Beer's
-law, and specular tint as a tinted F0."""
+sheen's linearly transformed cosine (Zeltner et al. 2022, Cycles' table) integrated by a midpoint
+quadrature in (θ, φ) (normalised: the BRDF's albedo is the table's E) and sampled as Cycles samples
+it (the eval is the density of the transformed cosine), its table read as Cycles reads it, the
+layer stack's white furnace (no more light leaves than arrives, and the layers' weights as Cycles'
+closure_layering_weight), the coat tint as Beer's law, and specular tint as a tinted F0."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,46 +13,64 @@ from hdribl_addon.core import ggx
 from hdribl_addon.core import layers as L
 
 
-def _midpoint_albedo(nv: float, r: float, n: int = 600) -> float:
+def _midpoint_hemisphere(n: int = 600):
     th = (np.arange(n) + 0.5) / n * (np.pi / 2)
     ph = (np.arange(2 * n) + 0.5) / (2 * n) * (2 * np.pi)
     t, p = np.meshgrid(th, ph, indexing="ij")
     l = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
-    dw = np.sin(t) * (np.pi / 2 / n) * (2 * np.pi / (2 * n))
-    v = np.array([np.sqrt(1 - nv * nv), 0.0, nv])
-    h = l + v
-    h /= np.linalg.norm(h, axis=-1, keepdims=True)
-    return float(np.sum(L.sheen_brdf(nv, l[..., 2], h[..., 2], r) * l[..., 2] * dw))
+    return l, np.sin(t) * (np.pi / 2 / n) * (2 * np.pi / (2 * n))
 
 
-@pytest.mark.parametrize("nv,r", [(0.9, 0.3), (0.5, 0.5), (0.2, 0.8), (0.7, 1.0)])
+# (n·v, roughness): smooth to rough, normal to grazing, on and between the table's nodes
+SHEEN_POINTS = [(0.9, 0.3), (0.5, 0.5), (0.2, 0.8), (0.7, 1.0), (0.05, 0.15), (1.0, 0.5)]
+
+
+@pytest.mark.parametrize("nv,r", SHEEN_POINTS)
 def test_sheen_albedo_quadrature(nv, r):
+    """The sheen BRDF E D integrated over the hemisphere is the table's E: the transformed cosine
+    of every fitted (a, b) is normalised and stays above the horizon."""
+    l, dw = _midpoint_hemisphere()
     ours = float(L.sheen_albedo(nv, r))
-    ref = _midpoint_albedo(nv, r)
-    # measured relative differences below 1e-4 (Gauss-Legendre 64 x 128 against midpoint 600 x 1200)
-    assert ours == pytest.approx(ref, rel=1e-3)
+    v_local = np.array([np.sqrt(1 - nv * nv), 0.0, nv])
+    assert np.sum(L.sheen_brdf(nv, l, r) * dw) == pytest.approx(ours, rel=2e-3)  # measured < 1.4e-4 (midpoint 600 x 1200)
+    a, b, e = L.sheen_ltc(nv, r)
+    assert np.sum(L.sheen_ltc_d(l, a, b) * dw) == pytest.approx(1.0, abs=2e-3)
+    assert v_local[0] >= 0.0 and 0.0 < ours < 1.0 and e == pytest.approx(ours)
 
 
-def test_charlie_distribution_is_normalised():
-    """∫ D(h) (n·h) dω_h = 1 over the hemisphere (Estevez & Kulla 2017, eq. 2), any roughness."""
-    n = 4000
-    th = (np.arange(n) + 0.5) / n * (np.pi / 2)
-    for r in (0.3, 0.6, 1.0):
-        d = L.sheen_d(np.cos(th), r)
-        total = np.sum(d * np.cos(th) * np.sin(th)) * (np.pi / 2 / n) * 2 * np.pi
-        assert total == pytest.approx(1.0, abs=1e-4)
+def test_sheen_ltc_eval_is_the_density_of_cycles_sampling():
+    """Cycles samples the sheen as a cosine-distributed direction o transformed by M
+    (bsdf_sheen_sample: (o_x − o_z b, o_y, o_z a), normalised); the eval D must be that
+    distribution's density: the moments of seeded samples match D's quadrature."""
+    rng = np.random.default_rng(27)
+    l_q, dw = _midpoint_hemisphere(400)
+    for nv, r in ((0.5, 0.5), (0.2, 0.3), (0.9, 0.9)):
+        a, b, _e = (float(x) for x in L.sheen_ltc(nv, r))
+        u1, u2 = rng.random(200_000), rng.random(200_000)
+        rad, phi = np.sqrt(u1), 2 * np.pi * u2
+        ox, oy = rad * np.cos(phi), rad * np.sin(phi)
+        oz = np.sqrt(np.maximum(1 - ox * ox - oy * oy, 0.0))
+        s = np.stack([ox - oz * b, oy, oz * a], -1)
+        s /= np.linalg.norm(s, axis=-1, keepdims=True)
+        d = L.sheen_ltc_d(l_q, a, b) * dw
+        for g in (lambda w: w[..., 0], lambda w: w[..., 2], lambda w: w[..., 2] ** 2, lambda w: w[..., 1] ** 2):
+            mc = g(s)
+            # measured |difference| / standard error at most 2.0 (seed 27, 12 moments); bound 5 standard errors
+            assert np.sum(g(l_q) * d) == pytest.approx(mc.mean(), abs=5 * mc.std() / np.sqrt(mc.size) + 1e-4)
 
 
-def test_sheen_table_is_the_albedo_bilinear():
-    t = L.sheen_albedo_table()
-    c = (np.arange(L.SHEEN_SIZE) + 0.5) / L.SHEEN_SIZE
-    assert t.shape == (L.SHEEN_SIZE, L.SHEEN_SIZE) and (t >= 0).all() and (t <= 1).all()
-    # at texel centres the lookup is the table; between them within the table's interpolation
-    assert L.sheen_lookup(c[5], c[9]) == pytest.approx(t[9, 5])
-    nv, r = 0.55, 0.62
-    ref = float(L.sheen_albedo(nv, r))
-    # measured 1.1 % (bilinear on 16 x 16 where the albedo is smooth); bound 3 %
-    assert float(L.sheen_lookup(nv, r)) == pytest.approx(ref, rel=0.03)
+def test_sheen_table_is_read_as_cycles_reads_it():
+    """Bilinear between the nodes i / 31 (Cycles' lookup_table_read_2D): the nodes themselves,
+    the midpoint of four nodes, and the clamps (n·v and roughness to [0, 1], roughness ≥ 1e-3)."""
+    t = L.sheen_ltc_tables()
+    assert t.shape == (3, 32, 32) and (t[2] >= 0).all() and (t[2] < 1).all()
+    assert L.sheen_ltc(5 / 31, 9 / 31) == pytest.approx(t[:, 9, 5])
+    assert L.sheen_ltc(5.5 / 31, 9.5 / 31) == pytest.approx(t[:, 9:11, 5:7].mean((1, 2)))
+    assert L.sheen_ltc(1.3, 2.0) == pytest.approx(t[:, 31, 31])
+    assert L.sheen_ltc(-0.2, 0.0) == pytest.approx(t[:, 0, 0] + (t[:, 1, 0] - t[:, 0, 0]) * 31e-3)
+    # the albedo rises towards grazing and with roughness (the paper's figure 9)
+    e = L.sheen_albedo(np.linspace(0.125, 1.0, 8)[:, None], np.array([0.3, 0.6, 1.0]))
+    assert (np.diff(e, axis=0) < 0).all() and (np.diff(e, axis=1) > 0).all()
 
 
 def _furnace(layers, albedo=(1.0, 1.0, 1.0), metallic=0.0, roughness=0.5, specular=0.5):
@@ -132,9 +151,11 @@ def test_specular_tint_scales_f0():
 
 def test_sheen_reference_in_a_constant_world_is_the_albedo():
     """sheen_reference (the lobe integrated over a world, what the irradiance approximation
-    stands for) in a constant white world is the directional albedo, from any view."""
-    n = np.array([0.0, 0.0, 1.0])
-    for nv, r in ((0.8, 0.4), (0.3, 0.7)):
-        v = np.array([np.sqrt(1 - nv * nv), 0.0, -nv])
+    stands for) in a constant white world is the directional albedo, from any view and normal."""
+    n = np.array([0.0, 0.6, 0.8])
+    for nv, r in ((0.8, 0.4), (0.3, 0.7), (1.0, 0.5)):
+        t = np.cross(n, [1.0, 0.0, 0.0])
+        t /= np.linalg.norm(t)
+        v = np.sqrt(1 - nv * nv) * t - nv * n
         out = L.sheen_reference(lambda d: np.ones(d.shape[:-1] + (3,)), n, v, r)
         assert out == pytest.approx([float(L.sheen_albedo(nv, r))] * 3, rel=1e-6)

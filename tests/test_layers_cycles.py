@@ -99,9 +99,12 @@ def test_layer_matches_cycles(renders, name):
 
 
 # (ratio, median) bounds, about 2x the measured error (Blender 5.0.1, Cycles 128 spp, Cycles'
-# noise ~1.5-2.5 % median here); the measurements: docs/measurements.md#principled-layers
+# noise ~1.5-2.5 % median here); the measurements: docs/measurements.md#principled-layers.
+# sheen (Cycles' microfiber LTC, its zonal moments over the irradiance): ratio 0.997, median
+# 3.9 %, p90 10.6 % (the Charlie lobe before: 1.123, 7.7 %; Cycles' albedo lit by the irradiance
+# E(n) / π: 1.006, 5.6 %, p90 23 %)
 BOUNDS = {"coat": (0.04, 0.06), "coat_tint": (0.03, 0.07), "coat_metal": (0.03, 0.08),
-          "sheen": (0.18, 0.15), "specular_tint": (0.08, 0.08)}
+          "sheen": (0.03, 0.07), "specular_tint": (0.08, 0.08)}
 
 
 # --- the same layers through a glTF round trip ---------------------------------------------------

@@ -5,8 +5,8 @@ Layering as Cycles' Principled BSDF (svm_closure.h, Blender 4.x / 5.x): from the
 adds its own lobe and scales every layer below it by one minus the largest channel of its
 directional albedo (closure_layering_weight), with the weight w = 1 at the top:
 
-* **sheen** (Weight s, Roughness, Tint t): lobe radiance s t E_sh(n·v, r) E(n) / π (below),
-  then w ← w (1 − max(s t E_sh));
+* **sheen** (Weight s, Roughness, Tint t): lobe radiance s t E(n·v, r) L_z (below),
+  then w ← w (1 − max(s t E));
 * **coat** (Weight c, Roughness r_c, IOR η_c, Tint τ): a dielectric GGX layer, radiance
   w c E_c P(r, r_c) with E_c = the split sum's albedo of F0 = ((η_c − 1)/(η_c + 1))²
   (core/ggx.py split_sum) and P the prefiltered radiance of r_c along the coat normal's
@@ -17,18 +17,23 @@ directional albedo (closure_layering_weight), with the weight w = 1 at the top:
   Schlick: f0 = F0(η) · 2 level · k, f90 = 1), and the base below it is weighted by one minus
   the largest channel of that layer's albedo.
 
-Sheen lobe. Cycles' sheen is Zeltner, Burley and Chiang's microfiber model ("Practical
-Multiple-Scattering Sheen Using Linearly Transformed Cosines", 2022), whose albedo is a fitted
-table. We use the "Charlie" sheen of Estevez and Kulla ("Production Friendly Microfacet Sheen
-BRDF", 2017) with their visibility (as glTF's KHR_materials_sheen sample viewer):
+Sheen lobe: Cycles' own, Zeltner, Burley and Chiang's microfiber sheen ("Practical
+Multiple-Scattering Sheen Using Linearly Transformed Cosines", 2022; Cycles bsdf_sheen.h). The
+BRDF times n·l is E(μ, r) D(l), μ = n·v, r = roughness clamped to [0.001, 1]: E the directional
+albedo of their volumetric fibre layer and D a linearly transformed cosine, normalised over the
+hemisphere, in the frame x = the view's tangent direction, z = n:
 
-    D(h) = (2 + 1/α) sin(θ_h)^(1/α) / (2π),   V = min(1, 1 / ((1 + Λ(n·v) + Λ(n·l)) 4 (n·v)(n·l))),
-    f = D V,   α = max(r, SHEEN_MIN_ROUGHNESS)²  (glTF: α = sheenRoughness²)
+    D(l) = (1/π) max(l_z, 0) (a / |M⁻¹ l|²)²,   M⁻¹ = ((a, 0, b), (0, a, 0), (0, 0, 1)),
 
-and its directional albedo E_sh(μ, r) = ∫ f (n·l) dl, tabulated by :func:`sheen_albedo_table`
-(Gauss-Legendre in n·l, midpoint in φ). The lobe is broad (backscattering at grazing), so it is
-lit by the probe's irradiance: L_sh ≈ s t E_sh E(n) / π (exact for a constant environment; the
-error against the lobe's exact integral under a real probe: :func:`sheen_reference`).
+a(μ, r), b(μ, r) and E(μ, r) read bilinearly from the paper's fitted 32 × 32 tables
+(core/sheen_ltc.py, Cycles' table_sheen_ltc). Small a stretches the cosine towards the horizon:
+a broad ring of a lobe around n (its mean direction within 4° of n), lit by the probe's low
+frequencies as a zonal kernel (:func:`sheen_radiance`): with g_l(n) the band-l part of the
+radiance (spherical harmonics) and κ_l = ∫ D P_l(n·l) dl the lobe's zonal moments (tabulated by
+:func:`sheen_table`), L_sh ≈ s t E (g_0 + κ_1 g_1(n) + κ_2 g_2(n)), the bands read from the
+irradiance E(·) = π (g_0 + 2/3 g_1 + 1/4 g_2) along n, −n and the six axes. Exact for a world of
+bands ≤ 2 zonal about n; the lobe's exact integral under a real probe: :func:`sheen_reference`
+(forest, 96² sphere, roughness 0.5: median 11 % against it, the irradiance E(n) / π 24 %).
 """
 from __future__ import annotations
 
@@ -38,10 +43,11 @@ from functools import lru_cache
 import numpy as np
 
 from . import ggx
+from .sheen_ltc import SIZE as _LTC_SIZE, TABLE as _LTC_TABLE
 
-SHEEN_SIZE = 16  # E_sh table texels per side: (n·v, roughness) at centres (i + 0.5) / 16
-SHEEN_MIN_ROUGHNESS = 0.07  # α ≥ 0.0049: the lobe stays finite (Filament's clamp)
-SHEEN_QUAD = (64, 128)  # Gauss-Legendre nodes in n·l, midpoint steps in φ
+SHEEN_SIZE = _LTC_SIZE  # table nodes per side: (n·v, roughness) at i / (SHEEN_SIZE - 1)
+SHEEN_MIN_ROUGHNESS = 1e-3  # Cycles' clamp (bsdf_sheen_setup)
+SHEEN_QUAD = (64, 128)  # Gauss-Legendre nodes in n·l, midpoint steps in φ (sheen_reference)
 
 
 @dataclass(frozen=True)
@@ -83,43 +89,100 @@ class PrincipledLayers:
                          [*self.specular_tint, 0.0]], np.float32)
 
 
-def sheen_alpha(roughness):
-    return np.square(np.maximum(np.asarray(roughness, np.float64), SHEEN_MIN_ROUGHNESS))
+@lru_cache(maxsize=1)
+def sheen_ltc_tables() -> np.ndarray:
+    """(3, SHEEN_SIZE, SHEEN_SIZE) fp64: a, b and E; row = roughness, column = n·v (sheen_ltc.py)."""
+    t = np.array([x for line in _LTC_TABLE.splitlines() if not line.startswith("#") for x in line.split()], np.float64)
+    return t.reshape(3, SHEEN_SIZE, SHEEN_SIZE)
 
 
-# Estevez & Kulla 2017, table 1: the fit L(x) = a / (1 + b x^c) + d x + e of the Charlie
-# lobe's log Λ, at α = 0 (first row) and α = 1 (second), interpolated by (1 − α)²
-_LAMBDA_FIT = ((25.3245, 3.32435, 0.16801, -1.27393, -4.85967), (21.5473, 3.82987, 0.19823, -1.97760, -4.32054))
+def sheen_ltc(nv, roughness) -> np.ndarray:
+    """(a, b, E) at (n·v, roughness), (3, ...): bilinear between the nodes i / (size − 1), both
+    inputs clamped to [0, 1] and the roughness to ≥ SHEEN_MIN_ROUGHNESS (Cycles'
+    lookup_table_read_2D in bsdf_sheen_setup); nv and roughness broadcast."""
+    t = sheen_ltc_tables()
+    s = t.shape[-1]
+    x = np.clip(np.asarray(nv, np.float64), 0.0, 1.0) * (s - 1)
+    y = np.clip(np.asarray(roughness, np.float64), SHEEN_MIN_ROUGHNESS, 1.0) * (s - 1)
+    x, y = np.broadcast_arrays(x, y)
+    x0, y0 = np.minimum(np.floor(x).astype(int), s - 2), np.minimum(np.floor(y).astype(int), s - 2)
+    fx, fy = x - x0, y - y0
+    return (t[:, y0, x0] * (1 - fx) + t[:, y0, x0 + 1] * fx) * (1 - fy) + \
+        (t[:, y0 + 1, x0] * (1 - fx) + t[:, y0 + 1, x0 + 1] * fx) * fy
 
 
-def _lambda_l(x, a):
-    t = (1.0 - a) ** 2
-    p = [p1 + (p0 - p1) * t for p0, p1 in zip(*_LAMBDA_FIT)]
-    return p[0] / (1.0 + p[1] * np.power(np.maximum(x, 0.0), p[2])) + p[3] * x + p[4]
+def sheen_albedo(nv, roughness) -> np.ndarray:
+    """E(n·v, r): the sheen's directional albedo (0 where Cycles skips an invalid LTC)."""
+    a, _b, e = sheen_ltc(nv, roughness)
+    return np.where((np.abs(a) < 1e-5) | (e < 1e-5), 0.0, e)
 
 
-def sheen_lambda(cos_t, a):
-    """Λ(θ) of the Charlie sheen (Estevez & Kulla 2017, eq. 3), mirrored about θ = 60°."""
-    c = np.asarray(cos_t, np.float64)
-    return np.where(c < 0.5, np.exp(_lambda_l(c, a)), np.exp(2.0 * _lambda_l(0.5, a) - _lambda_l(1.0 - c, a)))
+def sheen_ltc_d(l, a, b) -> np.ndarray:
+    """D(l) of the module docstring: l (..., 3) unit, in the frame x = the view's tangent
+    direction, z = n; a, b broadcast against l[..., 0]."""
+    l = np.asarray(l, np.float64)
+    x, y, z = l[..., 0], l[..., 1], l[..., 2]
+    len_sq = (a * x + b * z) ** 2 + (a * y) ** 2 + z * z
+    return np.maximum(z, 0.0) * (a / len_sq) ** 2 / np.pi
 
 
-def sheen_d(nh, roughness):
-    """Charlie D (Estevez & Kulla 2017, eq. 2): (2 + 1/α) sin(θ_h)^(1/α) / (2π)."""
-    a = sheen_alpha(roughness)
-    sin_h = np.sqrt(np.maximum(1.0 - np.asarray(nh, np.float64) ** 2, 0.0))
-    return (2.0 + 1.0 / a) * sin_h ** (1.0 / a) / (2.0 * np.pi)
+def sheen_brdf(nv, l, roughness) -> np.ndarray:
+    """The sheen's f (n·l) = E D(l) for the view at n·v (v in the xz plane, x > 0) and roughness."""
+    a, b, _e = sheen_ltc(nv, roughness)
+    return sheen_albedo(nv, roughness) * sheen_ltc_d(l, a, b)
 
 
-def sheen_brdf(nv, nl, nh, roughness):
-    """Charlie D (Estevez & Kulla 2017, eq. 2) times its height-correlated visibility
-    V = 1 / ((1 + Λ(n·v) + Λ(n·l)) 4 (n·v)(n·l)), clamped to 1 (as glTF's sample viewer);
-    0 below the horizon."""
-    a = sheen_alpha(roughness)
-    d = sheen_d(nh, roughness)
-    nlc, nvc = np.maximum(nl, 1e-12), np.maximum(nv, 1e-12)
-    vis = np.minimum(1.0 / ((1.0 + sheen_lambda(nvc, a) + sheen_lambda(nlc, a)) * 4.0 * nvc * nlc), 1.0)
-    return np.where(nl > 0.0, d * vis, 0.0)
+@lru_cache(maxsize=1)
+def sheen_table() -> np.ndarray:
+    """(3, SHEEN_SIZE, SHEEN_SIZE) fp64 at the nodes of sheen_ltc_tables: the albedo E and the
+    LTC's zonal moments κ_1 = ∫ D (n·l) dl, κ_2 = ∫ D P_2(n·l) dl (Gauss-Legendre in n·l,
+    midpoint in φ, over ∫ D of the same quadrature); where the fit is degenerate (a ≈ 0, E ≈ 0)
+    the cosine's (2/3, 1/4). shaders/material/layers.glsl reads it as SHEEN_T."""
+    a, b, e = sheen_ltc_tables()
+    mu, wmu, phi, dphi = _hemisphere((96, 192))
+    st = np.sqrt(1.0 - mu * mu)[:, None]
+    l = np.stack(np.broadcast_arrays(st * np.cos(phi), st * np.sin(phi), mu[:, None]), -1)
+    out = np.empty((3,) + e.shape)
+    out[0] = e
+    p1, p2 = mu[:, None], 1.5 * mu[:, None] ** 2 - 0.5
+    for j in range(e.shape[0]):
+        for i in range(e.shape[1]):
+            d = sheen_ltc_d(l, a[j, i], b[j, i]) / np.maximum(l[..., 2], 1e-300) * (mu * wmu)[:, None]
+            norm = d.sum()
+            ok = abs(a[j, i]) >= 1e-5 and norm > 0.5
+            out[1, j, i] = (d * p1).sum() / norm if ok else 2.0 / 3.0
+            out[2, j, i] = (d * p2).sum() / norm if ok else 0.25
+    return out
+
+
+def sheen_lookup(nv, roughness) -> np.ndarray:
+    """(E, κ_1, κ_2) (3, ...) read bilinearly from :func:`sheen_table` as :func:`sheen_ltc` reads
+    Cycles' tables (layers.glsl sheen_t)."""
+    t = sheen_table()
+    s = t.shape[-1]
+    x = np.clip(np.asarray(nv, np.float64), 0.0, 1.0) * (s - 1)
+    y = np.clip(np.asarray(roughness, np.float64), SHEEN_MIN_ROUGHNESS, 1.0) * (s - 1)
+    x, y = np.broadcast_arrays(x, y)
+    x0, y0 = np.minimum(np.floor(x).astype(int), s - 2), np.minimum(np.floor(y).astype(int), s - 2)
+    fx, fy = x - x0, y - y0
+    return (t[:, y0, x0] * (1 - fx) + t[:, y0, x0 + 1] * fx) * (1 - fy) + \
+        (t[:, y0 + 1, x0] * (1 - fx) + t[:, y0 + 1, x0 + 1] * fx) * fy
+
+
+_AXES = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
+
+
+def sheen_radiance(n, k1, k2, irradiance) -> np.ndarray:
+    """The sheen lobe's radiance per unit albedo, g_0 + κ_1 g_1(n) + κ_2 g_2(n) (module
+    docstring), from ``irradiance(d)`` = E(d) (..., 3): E(n) / π ± E(−n) / π = 2 g_0 + g_2 / 2 ±
+    4/3 g_1, and g_0 the mean of E / π over the six axes (band 2 sums to zero over them)."""
+    n = np.asarray(n, np.float64)
+    e_p, e_m = irradiance(n) / np.pi, irradiance(-n) / np.pi
+    g0 = sum(irradiance(np.broadcast_to(ax, n.shape)) for ax in _AXES) / (6.0 * np.pi)
+    g1 = 0.75 * (e_p - e_m)
+    g2 = 2.0 * (e_p + e_m) - 4.0 * g0
+    k1, k2 = np.asarray(k1, np.float64)[..., None], np.asarray(k2, np.float64)[..., None]
+    return g0 + k1 * g1 + k2 * g2
 
 
 def _hemisphere(quad=SHEEN_QUAD):
@@ -128,41 +191,6 @@ def _hemisphere(quad=SHEEN_QUAD):
     wmu = 0.5 * w
     phi = (np.arange(quad[1]) + 0.5) / quad[1] * 2.0 * np.pi
     return mu, wmu, phi, 2.0 * np.pi / quad[1]
-
-
-def sheen_albedo(nv, roughness, quad=SHEEN_QUAD) -> np.ndarray:
-    """E_sh(n·v, r) = ∫ f (n·l) dl by quadrature, fp64; nv and roughness broadcast."""
-    nv, r = np.broadcast_arrays(np.asarray(nv, np.float64), np.asarray(roughness, np.float64))
-    mu, wmu, phi, dphi = _hemisphere(quad)
-    sv = np.sqrt(1.0 - nv * nv)[..., None, None]
-    cv = nv[..., None, None]
-    st = np.sqrt(1.0 - mu * mu)[:, None]
-    # l = (st cos φ, st sin φ, μ), v = (sv, 0, cv): h = (l + v) / |l + v|
-    hx, hy, hz = st * np.cos(phi) + sv, st * np.sin(phi) + 0.0 * sv, mu[:, None] + cv
-    nh = hz / np.sqrt(hx * hx + hy * hy + hz * hz)
-    f = sheen_brdf(cv, mu[:, None], nh, r[..., None, None])
-    return np.sum(f * (mu * wmu)[:, None] * dphi, (-2, -1))
-
-
-@lru_cache(maxsize=2)
-def sheen_albedo_table(size: int = SHEEN_SIZE) -> np.ndarray:
-    """(size, size) E_sh, row = roughness, column = n·v, both at texel centres (i + 0.5) / size
-    (the layout of core/ggx.py dfg_table; shaders/material/layers.glsl reads it bilinearly)."""
-    c = (np.arange(size) + 0.5) / size
-    # clamped to 1: the fitted Λ lets a smooth sheen seen at grazing angles exceed it (1.16 at
-    # n·v = r = 1/32), which would leave a negative weight for the layers below
-    return np.clip(sheen_albedo(c[None, :], c[:, None]), 0.0, 1.0)
-
-
-def sheen_lookup(nv, roughness, table: np.ndarray | None = None) -> np.ndarray:
-    """E_sh read bilinearly from the table, clamped to the texel centres (layers.glsl sheen_e)."""
-    t = sheen_albedo_table() if table is None else table
-    s = t.shape[0]
-    x = np.clip(np.asarray(nv, np.float64) * s - 0.5, 0.0, s - 1.0)
-    y = np.clip(np.asarray(roughness, np.float64) * s - 0.5, 0.0, s - 1.0)
-    x0, y0 = np.minimum(np.floor(x).astype(int), s - 2), np.minimum(np.floor(y).astype(int), s - 2)
-    fx, fy = x - x0, y - y0
-    return (t[y0, x0] * (1 - fx) + t[y0, x0 + 1] * fx) * (1 - fy) + (t[y0 + 1, x0] * (1 - fx) + t[y0 + 1, x0 + 1] * fx) * fy
 
 
 def coat_f0(ior):
@@ -192,8 +220,9 @@ def layered(v, n, albedo, ior, specular, roughness, metallic, layers: Principled
     out = np.zeros(cos_i.shape + (3,))
     r = v - 2.0 * np.sum(n * v, -1, keepdims=True) * n
     if layers.sheen:
-        e = layers.sheen_weight * np.asarray(layers.sheen_tint, np.float64) * sheen_lookup(cos_i, layers.sheen_roughness)[..., None]
-        out += e * irradiance(n) / np.pi
+        e_sh, k1, k2 = sheen_lookup(cos_i, layers.sheen_roughness)
+        e = layers.sheen_weight * np.asarray(layers.sheen_tint, np.float64) * e_sh[..., None]
+        out += e * sheen_radiance(n, k1, k2, irradiance)
         w *= np.clip(1.0 - e.max(-1, keepdims=True), 0.0, 1.0)
     if layers.coat:
         nc = n if coat_normal is None else np.asarray(coat_normal, np.float64)
@@ -222,13 +251,15 @@ def sheen_reference(env, n, v, roughness, samples: int = 96) -> np.ndarray:
     gives the radiance (..., 3) for directions d (..., 3)."""
     n, v = np.asarray(n, np.float64), np.asarray(v, np.float64)
     wo = -v
-    t = np.cross(n, [0.0, 0.0, 1.0] if abs(n[2]) < 0.9 else [1.0, 0.0, 0.0])
+    nv = float(np.clip(np.dot(n, wo), 0.0, 1.0))
+    t = wo - nv * n  # the view's tangent direction: the LTC frame's x (Cycles' T)
+    if np.linalg.norm(t) < 1e-6:
+        t = np.cross(n, [0.0, 0.0, 1.0] if abs(n[2]) < 0.9 else [1.0, 0.0, 0.0])
     t /= np.linalg.norm(t)
     b = np.cross(n, t)
     mu, wmu, phi, dphi = _hemisphere((samples, 2 * samples))
     st = np.sqrt(1.0 - mu * mu)[:, None]
-    l = (st * np.cos(phi))[..., None] * t + (st * np.sin(phi))[..., None] * b + mu[:, None, None] * n
-    h = l + wo
-    h /= np.linalg.norm(h, axis=-1, keepdims=True)
-    f = sheen_brdf(float(np.dot(n, wo)), mu[:, None], h @ n, roughness)
+    local = np.stack(np.broadcast_arrays(st * np.cos(phi), st * np.sin(phi), mu[:, None]), -1)
+    l = local @ np.stack([t, b, n])
+    f = sheen_brdf(nv, local, roughness) / mu[:, None]  # f = E D / (n·l)
     return np.sum(env(l) * (f * (mu * wmu)[:, None] * dphi)[..., None], (0, 1))

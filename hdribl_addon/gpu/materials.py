@@ -178,10 +178,11 @@ def layer_defines(material: MaterialData) -> list:
 
 
 def sheen_table_source() -> str:
-    """shaders/material/layers.glsl's SHEEN_E: core/layers.py sheen_albedo_table, row-major."""
-    t = core_layers.sheen_albedo_table()
-    vals = ", ".join(f"{float(x):.7g}" for x in np.clip(t, 0.0, 1.0).ravel())
-    return f"#define SHEEN_SIZE {t.shape[0]}\nconst float SHEEN_E[{t.size}] = float[]({vals});\n"
+    """shaders/material/layers.glsl's SHEEN_T: core/layers.py sheen_table (the albedo and the
+    lobe's zonal moments), one vec3 per node, row-major (row = roughness)."""
+    t = core_layers.sheen_table()
+    vals = ", ".join("vec3(" + ", ".join(f"{float(x):.7g}" for x in node) + ")" for node in t.reshape(3, -1).T)
+    return f"#define SHEEN_SIZE {t.shape[-1]}\nconst vec3 SHEEN_T[{t[0].size}] = vec3[]({vals});\n"
 
 
 def _graph(material: MaterialData):

@@ -29,17 +29,35 @@ float max3(vec3 c)
 }
 
 #ifdef LAYER_SHEEN
-/* E_sh(n.v, roughness), SHEEN_SIZE^2 at texel centres (core/layers.py sheen_albedo_table,
- * generated as SHEEN_E: sheen_table.glsl), bilinear, clamped at the borders (sheen_lookup). */
-float sheen_e(float nv, float roughness)
+/* (E, k1, k2) at (n.v, roughness): the microfiber sheen's albedo (Cycles' fit) and its LTC's zonal
+ * moments, SHEEN_SIZE^2 nodes at i / (SHEEN_SIZE - 1) (core/layers.py sheen_table, generated as
+ * SHEEN_T by gpu/materials.py), bilinear with the inputs clamped as Cycles' lookup_table_read_2D
+ * (core/layers.py sheen_lookup). */
+vec3 sheen_t(float nv, float roughness)
 {
-  vec2 xy = clamp(vec2(nv, roughness) * float(SHEEN_SIZE) - 0.5, vec2(0.0), vec2(float(SHEEN_SIZE - 1)));
+  vec2 xy = vec2(clamp(nv, 0.0, 1.0), clamp(roughness, 1e-3, 1.0)) * float(SHEEN_SIZE - 1);
   ivec2 p = min(ivec2(floor(xy)), ivec2(SHEEN_SIZE - 2));
   vec2 w = xy - vec2(p);
   int i = p.y * SHEEN_SIZE + p.x;
-  float a = mix(SHEEN_E[i], SHEEN_E[i + 1], w.x);
-  float b = mix(SHEEN_E[i + SHEEN_SIZE], SHEEN_E[i + SHEEN_SIZE + 1], w.x);
+  vec3 a = mix(SHEEN_T[i], SHEEN_T[i + 1], w.x);
+  vec3 b = mix(SHEEN_T[i + SHEEN_SIZE], SHEEN_T[i + SHEEN_SIZE + 1], w.x);
   return mix(a, b, w.y);
+}
+
+/* the lobe's radiance per unit albedo, g0 + k1 g1(n) + k2 g2(n), the bands from the irradiance
+ * along n, -n and the six axes (core/layers.py sheen_radiance) */
+vec3 sheen_radiance(vec3 n, float k1, float k2)
+{
+  vec3 ep = probe_irradiance(n) * (1.0 / M_PI);
+  vec3 em = probe_irradiance(-n) * (1.0 / M_PI);
+  vec3 g0 = (probe_irradiance(vec3(1.0, 0.0, 0.0)) + probe_irradiance(vec3(-1.0, 0.0, 0.0)) +
+             probe_irradiance(vec3(0.0, 1.0, 0.0)) + probe_irradiance(vec3(0.0, -1.0, 0.0)) +
+             probe_irradiance(vec3(0.0, 0.0, 1.0)) + probe_irradiance(vec3(0.0, 0.0, -1.0))) * (1.0 / (6.0 * M_PI));
+  vec3 l = g0 + k1 * 0.75 * (ep - em) + k2 * (2.0 * (ep + em) - 4.0 * g0);
+#ifdef USE_AO
+  l *= ao_visibility; /* the ring of a lobe occluded as the irradiance is */
+#endif
+  return max(l, vec3(0.0));
 }
 #endif
 
@@ -51,9 +69,10 @@ void principled_layers(vec3 v, vec3 n, float cos_i)
   layers_top = vec3(0.0);
   layer_weight = vec3(1.0);
 #ifdef LAYER_SHEEN
-  /* sheen s t E_sh lit by the irradiance (the broad lobe as a diffuse one) */
-  vec3 e = max(LAYER_SHEEN_WEIGHT, 0.0) * max(LAYER_SHEEN_TINT, vec3(0.0)) * sheen_e(cos_i, LAYER_SHEEN_ROUGHNESS);
-  layers_top += e * ao_irradiance(n, vec3(1.0)) * (1.0 / M_PI);
+  /* sheen s t E times its broad ring of a lobe over the probe's low frequencies */
+  vec3 sh = sheen_t(cos_i, LAYER_SHEEN_ROUGHNESS);
+  vec3 e = max(LAYER_SHEEN_WEIGHT, 0.0) * max(LAYER_SHEEN_TINT, vec3(0.0)) * sh.x;
+  layers_top += e * sheen_radiance(n, sh.y, sh.z);
   layer_weight *= clamp(1.0 - max3(e), 0.0, 1.0);
 #endif
 #ifdef LAYER_COAT
