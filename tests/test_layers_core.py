@@ -73,6 +73,47 @@ def test_sheen_table_is_read_as_cycles_reads_it():
     assert (np.diff(e, axis=0) < 0).all() and (np.diff(e, axis=1) > 0).all()
 
 
+@pytest.mark.parametrize("nv,r", [(10 / 31, 16 / 31), (25 / 31, 8 / 31), (3 / 31, 30 / 31)])
+def test_sheen_zonal_moments_quadrature(nv, r):
+    """κ_1, κ_2 of sheen_table (Gauss-Legendre) at table nodes against a midpoint quadrature of
+    ∫ D P_l(n·l) dl of the same LTC; E is Cycles' albedo."""
+    l, dw = _midpoint_hemisphere()
+    a, b, e = L.sheen_ltc(nv, r)
+    d = L.sheen_ltc_d(l, a, b) * dw
+    z = l[..., 2]
+    ref = (np.sum(d * z) / d.sum(), np.sum(d * (1.5 * z * z - 0.5)) / d.sum())
+    e2, k1, k2 = L.sheen_lookup(nv, r)
+    assert e2 == pytest.approx(e) and 0.0 < k1 < 2.0 / 3.0 and k2 < 0.25
+    # measured differences below 2e-6
+    assert (k1, k2) == pytest.approx(ref, abs=1e-4)
+
+
+def test_sheen_radiance_is_exact_in_a_zonal_world():
+    """In a world of bands ≤ 2, zonal about n, L(l) = 1 + 0.5 (n·l) + 0.8 (n·l)², the zonal
+    kernel (sheen_radiance, from the world's irradiance in closed form: E(m) / π = Σ κ_l^cos f_l
+    P_l(n·m), κ^cos = (1, 2/3, 1/4)) is the lobe's exact integral (sheen_reference), any view."""
+    n = np.array([0.0, 0.6, 0.8])
+    f = (1.0 + 0.8 / 3.0, 0.5, 1.6 / 3.0)  # the world's Legendre coefficients about n
+
+    def env(d):
+        c = d @ n
+        return np.repeat((1.0 + 0.5 * c + 0.8 * c * c)[..., None], 3, -1)
+
+    def irradiance(m):
+        c = np.asarray(m) @ n
+        return np.repeat((np.pi * (f[0] + 2.0 / 3.0 * f[1] * c + 0.25 * f[2] * (1.5 * c * c - 0.5)))[..., None], 3, -1)
+
+    t = np.cross(n, [1.0, 0.0, 0.0])
+    t /= np.linalg.norm(t)
+    for nv, r in ((10 / 31, 16 / 31), (25 / 31, 8 / 31), (0.5, 0.5), (0.15, 0.9)):
+        v = np.sqrt(1 - nv * nv) * t - nv * n
+        ref = L.sheen_reference(env, n, v, r)
+        e, k1, k2 = L.sheen_lookup(nv, r)
+        ours = e * L.sheen_radiance(n, k1, k2, irradiance)
+        # measured at the nodes 1e-14 relative, between them (κ interpolated) 8e-5
+        assert ours == pytest.approx(ref, rel=1e-3)
+
+
 def _furnace(layers, albedo=(1.0, 1.0, 1.0), metallic=0.0, roughness=0.5, specular=0.5):
     """The layered BRDF's reflected radiance under a constant white environment: P = 1, E = π."""
     v = np.array([[0.0, np.sin(t), -np.cos(t)] for t in np.linspace(0.0, 1.4, 8)])

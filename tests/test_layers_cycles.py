@@ -96,6 +96,7 @@ def test_layer_matches_cycles(renders, name):
     lo, med = BOUNDS[name]
     assert abs(ratio - 1.0) <= lo
     assert np.median(rel) <= med
+    assert np.percentile(rel, 90) <= P90.get(name, 1.0)
 
 
 # (ratio, median) bounds, about 2x the measured error (Blender 5.0.1, Cycles 128 spp, Cycles'
@@ -105,6 +106,8 @@ def test_layer_matches_cycles(renders, name):
 # E(n) / π: 1.006, 5.6 %, p90 23 %)
 BOUNDS = {"coat": (0.04, 0.06), "coat_tint": (0.03, 0.07), "coat_metal": (0.03, 0.08),
           "sheen": (0.03, 0.07), "specular_tint": (0.08, 0.08)}
+# p90 bounds: the sheen's 10.6 % (its lobe lit by the irradiance alone: 23 %), 1.5x
+P90 = {"sheen": 0.16}
 
 
 # --- the same layers through a glTF round trip ---------------------------------------------------

@@ -96,11 +96,10 @@ def sheen_ltc_tables() -> np.ndarray:
     return t.reshape(3, SHEEN_SIZE, SHEEN_SIZE)
 
 
-def sheen_ltc(nv, roughness) -> np.ndarray:
-    """(a, b, E) at (n·v, roughness), (3, ...): bilinear between the nodes i / (size − 1), both
-    inputs clamped to [0, 1] and the roughness to ≥ SHEEN_MIN_ROUGHNESS (Cycles'
-    lookup_table_read_2D in bsdf_sheen_setup); nv and roughness broadcast."""
-    t = sheen_ltc_tables()
+def _node_bilinear(t, nv, roughness) -> np.ndarray:
+    """t (k, s, s) read at (n·v, roughness) as Cycles' lookup_table_read_2D reads its tables:
+    bilinear between the nodes i / (s − 1), both inputs clamped to [0, 1] and the roughness to
+    ≥ SHEEN_MIN_ROUGHNESS (bsdf_sheen_setup); nv and roughness broadcast. (k, ...)"""
     s = t.shape[-1]
     x = np.clip(np.asarray(nv, np.float64), 0.0, 1.0) * (s - 1)
     y = np.clip(np.asarray(roughness, np.float64), SHEEN_MIN_ROUGHNESS, 1.0) * (s - 1)
@@ -109,6 +108,11 @@ def sheen_ltc(nv, roughness) -> np.ndarray:
     fx, fy = x - x0, y - y0
     return (t[:, y0, x0] * (1 - fx) + t[:, y0, x0 + 1] * fx) * (1 - fy) + \
         (t[:, y0 + 1, x0] * (1 - fx) + t[:, y0 + 1, x0 + 1] * fx) * fy
+
+
+def sheen_ltc(nv, roughness) -> np.ndarray:
+    """(a, b, E) (3, ...) at (n·v, roughness), read as Cycles reads them (_node_bilinear)."""
+    return _node_bilinear(sheen_ltc_tables(), nv, roughness)
 
 
 def sheen_albedo(nv, roughness) -> np.ndarray:
@@ -156,17 +160,9 @@ def sheen_table() -> np.ndarray:
 
 
 def sheen_lookup(nv, roughness) -> np.ndarray:
-    """(E, κ_1, κ_2) (3, ...) read bilinearly from :func:`sheen_table` as :func:`sheen_ltc` reads
-    Cycles' tables (layers.glsl sheen_t)."""
-    t = sheen_table()
-    s = t.shape[-1]
-    x = np.clip(np.asarray(nv, np.float64), 0.0, 1.0) * (s - 1)
-    y = np.clip(np.asarray(roughness, np.float64), SHEEN_MIN_ROUGHNESS, 1.0) * (s - 1)
-    x, y = np.broadcast_arrays(x, y)
-    x0, y0 = np.minimum(np.floor(x).astype(int), s - 2), np.minimum(np.floor(y).astype(int), s - 2)
-    fx, fy = x - x0, y - y0
-    return (t[:, y0, x0] * (1 - fx) + t[:, y0, x0 + 1] * fx) * (1 - fy) + \
-        (t[:, y0 + 1, x0] * (1 - fx) + t[:, y0 + 1, x0 + 1] * fx) * fy
+    """(E, κ_1, κ_2) (3, ...) from :func:`sheen_table`, read as :func:`sheen_ltc` reads Cycles'
+    tables (layers.glsl sheen_t)."""
+    return _node_bilinear(sheen_table(), nv, roughness)
 
 
 _AXES = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
