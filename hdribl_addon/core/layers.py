@@ -143,19 +143,20 @@ def sheen_table() -> np.ndarray:
     midpoint in φ, over ∫ D of the same quadrature); where the fit is degenerate (a ≈ 0, E ≈ 0)
     the cosine's (2/3, 1/4). shaders/material/layers.glsl reads it as SHEEN_T."""
     a, b, e = sheen_ltc_tables()
-    mu, wmu, phi, dphi = _hemisphere((96, 192))
+    mu, wmu, phi, dphi = _hemisphere((64, 128))
     st = np.sqrt(1.0 - mu * mu)[:, None]
     l = np.stack(np.broadcast_arrays(st * np.cos(phi), st * np.sin(phi), mu[:, None]), -1)
     out = np.empty((3,) + e.shape)
     out[0] = e
     p1, p2 = mu[:, None], 1.5 * mu[:, None] ** 2 - 0.5
-    for j in range(e.shape[0]):
-        for i in range(e.shape[1]):
-            d = sheen_ltc_d(l, a[j, i], b[j, i]) / np.maximum(l[..., 2], 1e-300) * (mu * wmu)[:, None]
-            norm = d.sum()
-            ok = abs(a[j, i]) >= 1e-5 and norm > 0.5
-            out[1, j, i] = (d * p1).sum() / norm if ok else 2.0 / 3.0
-            out[2, j, i] = (d * p2).sum() / norm if ok else 0.25
+    w = (mu * wmu)[:, None] / np.maximum(l[..., 2], 1e-300)  # D's own cosine is in the weight
+    for j in range(e.shape[0]):  # one roughness row at a time, its n·v nodes at once
+        d = sheen_ltc_d(l[None], a[j, :, None, None], b[j, :, None, None]) * w
+        norm = d.sum((1, 2))
+        ok = (np.abs(a[j]) >= 1e-5) & (norm > 0.5)
+        safe = np.where(ok, norm, 1.0)
+        out[1, j] = np.where(ok, (d * p1).sum((1, 2)) / safe, 2.0 / 3.0)
+        out[2, j] = np.where(ok, (d * p2).sum((1, 2)) / safe, 0.25)
     return out
 
 
