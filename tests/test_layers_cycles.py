@@ -251,3 +251,16 @@ def test_what_principled_does_not_model_is_named(addon):
                  "Specular Tint on metal: F82 tint not modelled"):
         assert what in text, (what, text)
     assert len(data.ignored) == 4
+
+
+def test_sheen_under_a_coat_normal_is_named(addon):
+    """Cycles tilts the sheen's normal towards a linked Coat Normal by the coat weight; hdribl's
+    sheen keeps the Normal, and says so (the same material without the coat: no note)."""
+    nodes = {"Sheen Weight": 1.0, "Coat Weight": 0.5}
+    for inputs, named in ((nodes, True), (dict(nodes, **{"Coat Weight": 0.0}), False)):
+        mat = layered_material("sheen_coat_normal", inputs)
+        nt = mat.node_tree
+        nm = nt.nodes.new("ShaderNodeNormalMap")
+        nt.links.new(nm.outputs["Normal"], nt.nodes.get("Principled BSDF").inputs["Coat Normal"])
+        text = " | ".join(bridge.material_data(mat).ignored)
+        assert ("Sheen under a Coat Normal" in text) == named, text

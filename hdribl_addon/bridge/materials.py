@@ -124,8 +124,8 @@ _UNMODELLED = (("Subsurface Weight", 0.0, "subsurface"), ("Anisotropic", 0.0, "a
 
 def principled_notes(shader, metal: float, layers: PrincipledLayers) -> tuple[str, ...]:
     """What a Principled BSDF sets that GLOSSY does not model, one phrase each: subsurface,
-    anisotropy, thin film, diffuse roughness, a partial transmission weight, and a metal's
-    Specular Tint (Cycles' F82 tint)."""
+    anisotropy, thin film, diffuse roughness, a partial transmission weight, a metal's
+    Specular Tint (Cycles' F82 tint), and a sheen's tilt towards a linked Coat Normal."""
     notes = []
     for name, off, what in _UNMODELLED:
         sock = shader.inputs.get(name)
@@ -136,6 +136,10 @@ def principled_notes(shader, metal: float, layers: PrincipledLayers) -> tuple[st
         notes.append(f"Transmission Weight {tw:g}: partial transmission not modelled (opaque)")
     if metal > 0.0 and layers.tinted:
         notes.append("Specular Tint on metal: F82 tint not modelled")
+    cn = shader.inputs.get("Coat Normal")
+    if layers.sheen and layers.coat and cn is not None and cn.is_linked:
+        # Cycles' sheen normal: N mixed towards the Coat Normal by the coat weight (svm/closure.h)
+        notes.append("Sheen under a Coat Normal: the sheen's tilt towards it not modelled (sheen on Normal)")
     return tuple(notes)
 
 
