@@ -21,3 +21,4 @@ from bench import ao_frame  # noqa: F401  (ambient occlusion against the frame w
 from bench import light_probe  # noqa: F401  (sphere light probes: the frame and the capture against light probes off)
 from bench import ssr_frame  # noqa: F401  (screen-space reflections and refraction against the frame without them)
 from bench import material_variants  # noqa: F401  (opt-in: shader variants of a 200-material scene)
+from bench import sheen_frame  # noqa: F401  (opt-in: the Principled sheen against the frame without it)
