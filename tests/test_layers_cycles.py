@@ -96,12 +96,18 @@ def test_layer_matches_cycles(renders, name):
     lo, med = BOUNDS[name]
     assert abs(ratio - 1.0) <= lo
     assert np.median(rel) <= med
+    assert np.percentile(rel, 90) <= P90.get(name, 1.0)
 
 
 # (ratio, median) bounds, about 2x the measured error (Blender 5.0.1, Cycles 128 spp, Cycles'
-# noise ~1.5-2.5 % median here); the measurements: docs/measurements.md#principled-layers
+# noise ~1.5-2.5 % median here); the measurements: docs/measurements.md#principled-layers.
+# sheen (Cycles' microfiber LTC, its zonal moments over the irradiance): ratio 0.997, median
+# 3.9 %, p90 10.6 % (the Charlie lobe before: 1.123, 7.7 %; Cycles' albedo lit by the irradiance
+# E(n) / π: 1.006, 5.6 %, p90 23 %)
 BOUNDS = {"coat": (0.04, 0.06), "coat_tint": (0.03, 0.07), "coat_metal": (0.03, 0.08),
-          "sheen": (0.18, 0.15), "specular_tint": (0.08, 0.08)}
+          "sheen": (0.03, 0.07), "specular_tint": (0.08, 0.08)}
+# p90 bounds: the sheen's 10.6 % (its lobe lit by the irradiance alone: 23 %), 1.5x
+P90 = {"sheen": 0.16}
 
 
 # --- the same layers through a glTF round trip ---------------------------------------------------
@@ -245,3 +251,16 @@ def test_what_principled_does_not_model_is_named(addon):
                  "Specular Tint on metal: F82 tint not modelled"):
         assert what in text, (what, text)
     assert len(data.ignored) == 4
+
+
+def test_sheen_under_a_coat_normal_is_named(addon):
+    """Cycles tilts the sheen's normal towards a linked Coat Normal by the coat weight; hdribl's
+    sheen keeps the Normal, and says so (the same material without the coat: no note)."""
+    nodes = {"Sheen Weight": 1.0, "Coat Weight": 0.5}
+    for inputs, named in ((nodes, True), (dict(nodes, **{"Coat Weight": 0.0}), False)):
+        mat = layered_material("sheen_coat_normal", inputs)
+        nt = mat.node_tree
+        nm = nt.nodes.new("ShaderNodeNormalMap")
+        nt.links.new(nm.outputs["Normal"], nt.nodes.get("Principled BSDF").inputs["Coat Normal"])
+        text = " | ".join(bridge.material_data(mat).ignored)
+        assert ("Sheen under a Coat Normal" in text) == named, text
