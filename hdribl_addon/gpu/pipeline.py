@@ -418,9 +418,10 @@ class Pipeline:
             lambda item, cull: self._draw_one(item[0], item[1], inputs, cull), bboxes, cam.view)
 
     def _draw_meshes(self, pairs: list, inputs: tuple, vp, prepass: bool = True, depth_write: bool = True,
-                     ssr=None) -> None:
+                     ssr=None, count: bool = True) -> None:
         """Into the bound scene framebuffer: the depth pre-pass of ``pairs`` ((draw, spec)), then
-        each shaded with its variant; ``ssr``: (SSRBlock, its textures) of SSR variants."""
+        each shaded with its variant; ``ssr``: (SSRBlock, its textures) of SSR variants;
+        ``count``: the draws count in culled_draws (not a second draw of the same objects)."""
         import gpu
 
         gpu.state.depth_test_set("LESS_EQUAL")
@@ -429,7 +430,7 @@ class Pipeline:
             self._depth_prepass([d for d, _spec in pairs], inputs[0], vp)
         gpu.state.depth_mask_set(depth_write)
         for draw, spec in pairs:
-            self.culled_draws += draw[3] is not None
+            self.culled_draws += count and draw[3] is not None
             self._draw_one(draw, spec, inputs, draw[3], ssr)
         gpu.state.face_culling_set("NONE")
         gpu.state.depth_test_set("NONE")

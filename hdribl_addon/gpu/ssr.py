@@ -204,5 +204,5 @@ def phases(pipe, frame, plan: Plan, draws: list, inputs: tuple, probe_defines: t
             # glass: its own depth pre-pass and depth writes; reflections: only the visible
             # fragments of what the opaque phase drew (LESS_EQUAL, no depth writes)
             pipe._draw_meshes(variants(idx), inputs, vp, prepass=not reflecting, depth_write=not reflecting,
-                              ssr=(ubo, textures))
+                              ssr=(ubo, textures), count=not reflecting)
         pipe.ssr.redraws += len(idx)
