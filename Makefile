@@ -12,8 +12,9 @@ demo:
 	$(ENV) run $(BLENDER) scripts/render.py --scene default --probe courtyard --resolution 1280 720 \
 		--set use_ssr_refraction=True --output out/demo.png --hdr-output out/demo_hdr.exr --stats out/demo_stats.json
 
+# two versions at a time: a test session leaves a core idle much of the time
 test:
-	$(ENV) test
+	$(ENV) test --jobs 2
 
 test-4.5 test-5.0 test-5.3:
 	$(ENV) test --versions $(subst test-,,$@)

@@ -11,6 +11,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "scripts", "bench.py")  # ``python -m bench`` from anywhere
 
@@ -26,6 +28,10 @@ def _numbers(x):
         yield x
 
 
+# The benchmark runs on Blender 5.0 (the Makefile's BLENDER, docs/REPORT.md's numbers); its quick
+# run of every case takes ~5 min of the suite, so the other versions skip it (the add-on's code it
+# drives is tested on each version by the rest of the suite).
+@pytest.mark.skipif(__import__("bpy").app.version[:2] != (5, 0), reason="the benchmark runs on Blender 5.0")
 def test_bench_quick_runs_every_case_and_writes_the_report(tmp_path):
     out, md = tmp_path / "bench.json", tmp_path / "docs" / "REPORT.md"
     r = subprocess.run([sys.executable, "-m", "bench", "--quick", "--json", str(out), "--report", str(md)],
