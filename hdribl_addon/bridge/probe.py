@@ -43,9 +43,10 @@ def _packed_image_path(image) -> str:
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, digest + ext)
     if not os.path.isfile(path):
-        with open(path + ".tmp", "wb") as f:
+        tmp = f"{path}.{os.getpid()}.tmp"  # one per process: two may unpack the same image at once
+        with open(tmp, "wb") as f:
             f.write(data)
-        os.replace(path + ".tmp", path)
+        os.replace(tmp, path)
     return path
 
 
