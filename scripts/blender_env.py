@@ -118,7 +118,9 @@ def _run_pytest(version: str, pytest_args: list[str], live: bool = True) -> dict
     if live:
         print(head, end="", flush=True)
     else:
-        print(f"Blender {version}: started", flush=True)
+        with _PRINT:  # one line each (threads' prints would interleave)
+            sys.stdout.write(f"Blender {version}: started\n")
+            sys.stdout.flush()
     t0 = time.monotonic()
     proc = subprocess.Popen([py, "-m", "pytest", *pytest_args], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT)
